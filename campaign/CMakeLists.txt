@@ -1,0 +1,1 @@
+# Campaign manager (issue 4): spec expansion, scheduler, SQLite store, queries.

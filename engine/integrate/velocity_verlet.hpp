@@ -1,0 +1,22 @@
+#pragma once
+// Velocity Verlet for translation and rotation of spheres (no orientation is tracked: a
+// sphere's contact law needs only its spin). A step is kick(dt/2), drift(dt), forces,
+// kick(dt/2); forces therefore see the half-step velocities, as in LAMMPS nve/sphere.
+#include "state/lees_edwards_box.hpp"
+#include "state/particles.hpp"
+
+namespace grains {
+
+struct DriftResult {
+  double max_displacement = 0;  // largest non-affine displacement since the neighbour build
+  bool finite = true;           // false when a position or velocity became NaN/inf
+};
+
+// v += F/m * h, w += T/I * h
+void kick(ParticleState& p, double h, int threads);
+
+// x += v dt, wraps through the Lees-Edwards boundaries (the box offset must already be at
+// t + dt), and accumulates the displacement relative to the affine flow u = shear_rate * y.
+DriftResult drift(ParticleState& p, const LeesEdwardsBox& box, double dt, int threads);
+
+}  // namespace grains

@@ -1,0 +1,38 @@
+#pragma once
+// A protocol is the controller of the run: it owns the imposed shear rate and the box
+// volume and may change them each step from the measured stress (HOOMD's "updater").
+// It declares whether it needs the stress on every step, so a fixed-volume run never pays
+// for a stress it does not use.
+#include <memory>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "observables/stress.hpp"
+#include "scene/scene.hpp"
+#include "state/lees_edwards_box.hpp"
+#include "state/particles.hpp"
+
+namespace grains {
+
+class Protocol {
+ public:
+  virtual ~Protocol() = default;
+  virtual std::string name() const = 0;
+  virtual bool needs_stress_every_step() const { return false; }
+  // Called once the shear starts.
+  virtual void start(LeesEdwardsBox& box) = 0;
+  // Called after the force evaluation of every step; stress is the pair stress of this step
+  // when needs_stress_every_step(), else null. May change box.ly (affine remap of y) and
+  // box.shear_rate.
+  virtual void update(ParticleState& p, LeesEdwardsBox& box, const StressTensor* stress, double dt) {
+    (void)p; (void)box; (void)stress; (void)dt;
+  }
+  // Controller state for checkpoints.
+  virtual nlohmann::json state() const { return nlohmann::json::object(); }
+  virtual void restore(const nlohmann::json& s) { (void)s; }
+};
+
+std::unique_ptr<Protocol> make_protocol(const Scene& scene);
+
+}  // namespace grains

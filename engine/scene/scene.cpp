@@ -1,0 +1,164 @@
+#include "scene/scene.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <numeric>
+#include <sstream>
+
+#include "contact/hookean_contact.hpp"
+#include "core/error.hpp"
+#include "scene/schema_validator.hpp"
+
+namespace grains {
+
+double Scene::max_radius() const { return *std::max_element(particles.radii.begin(), particles.radii.end()); }
+double Scene::min_radius() const { return *std::min_element(particles.radii.begin(), particles.radii.end()); }
+
+std::vector<int> Scene::species_counts() const {
+  const std::size_t ns = particles.radii.size();
+  std::vector<int> counts(ns);
+  std::vector<std::pair<double, std::size_t>> rem;
+  int assigned = 0;
+  for (std::size_t s = 0; s < ns; ++s) {
+    const double exact = particles.number_fractions[s] * particles.count;
+    counts[s] = static_cast<int>(std::floor(exact));
+    assigned += counts[s];
+    rem.emplace_back(exact - counts[s], s);
+  }
+  std::stable_sort(rem.begin(), rem.end(), [](auto& a, auto& b) { return a.first > b.first; });
+  for (std::size_t k = 0; assigned < particles.count; ++k, ++assigned) ++counts[rem[k % ns].second];
+  return counts;
+}
+
+std::array<double, 3> Scene::box_lengths() const {
+  const std::vector<int> counts = species_counts();
+  double vs = 0;
+  for (std::size_t s = 0; s < counts.size(); ++s)
+    vs += counts[s] * 4.0 / 3.0 * std::numbers::pi * std::pow(particles.radii[s], 3);
+  const double volume = vs / protocol.phi;
+  const double unit = std::cbrt(volume / (aspect[0] * aspect[1] * aspect[2]));
+  return {unit * aspect[0], unit * aspect[1], unit * aspect[2]};
+}
+
+TimeStepLimits contact_time_step_limits(const Scene& s) {
+  // Stiffest pair: the two lightest particles. Normal and tangential modes share the
+  // frequency when k_t/k = 2/7 = m_t/m_eff; otherwise take the faster one.
+  const double r = s.min_radius();
+  const double m = s.particles.density * 4.0 / 3.0 * std::numbers::pi * r * r * r;
+  const double meff = 0.5 * m;
+  const double k = s.contact.stiffness;
+  const double wn = std::sqrt(k / meff);
+  const double wt = std::sqrt(s.contact.tangential_stiffness_ratio * k / (2.0 / 7.0 * meff));
+  const double w = std::max(wn, wt);
+  const double zeta = HookeanContact::damping_for_restitution(s.contact.restitution) / 2.0;
+  const double wd = w * std::sqrt(std::max(1e-12, 1.0 - zeta * zeta));
+  TimeStepLimits l;
+  l.contact_time = std::numbers::pi / wd;
+  // Leapfrog on a damped oscillator is stable for dt < 2/w (sqrt(1+zeta^2) - zeta).
+  l.critical = 2.0 / w * (std::sqrt(1.0 + zeta * zeta) - zeta);
+  l.recommended = l.contact_time / 50.0;
+  return l;
+}
+
+namespace {
+
+void check(bool ok, const std::string& field, const std::string& msg) {
+  if (!ok) throw InputError("invalid scene:\n  " + field + ": " + msg);
+}
+
+std::string fmt(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
+}  // namespace
+
+Scene load_scene(const nlohmann::json& input) {
+  static const SchemaValidator validator("scene.schema.json");
+  if (!input.is_object()) throw InputError("invalid scene: the top level must be a JSON object");
+  nlohmann::json doc = input;
+  validator.normalize(doc);
+  validator.validate(doc, "scene");
+
+  Scene s;
+  const auto& jp = doc["particles"];
+  s.particles.count = jp["count"].get<int>();
+  s.particles.radii = jp["radii"].get<std::vector<double>>();
+  s.particles.number_fractions = jp["number_fractions"].get<std::vector<double>>();
+  s.particles.seed = jp["seed"].get<std::uint64_t>();
+  s.particles.density = jp["density"].get<double>();
+  if (jp.contains("preparation")) {
+    const auto& pr = jp["preparation"];
+    s.particles.initial_phi = pr["initial_phi"].get<double>();
+    s.particles.grow_steps = pr["grow_steps"].get<long>();
+    s.particles.relax_steps = pr["relax_steps"].get<long>();
+  }
+  if (doc.contains("box")) {
+    const auto a = doc["box"]["aspect"].get<std::vector<double>>();
+    s.aspect = {a[0], a[1], a[2]};
+  }
+  const auto& jc = doc["contact"];
+  s.contact.stiffness = jc["stiffness"].get<double>();
+  s.contact.friction = jc["friction"].get<double>();
+  s.contact.restitution = jc["restitution"].get<double>();
+  s.contact.tangential_stiffness_ratio = jc["tangential_stiffness_ratio"].get<double>();
+  s.contact.tangential_damping_ratio = jc["tangential_damping_ratio"].get<double>();
+
+  const auto& jpr = doc["protocol"];
+  const std::string type = jpr["type"].get<std::string>();
+  if (type == "fixed_volume") {
+    s.protocol.type = ProtocolType::FixedVolume;
+    s.protocol.phi = jpr["phi"].get<double>();
+    s.protocol.shear_rate = jpr["shear_rate"].get<double>();
+  }
+
+  const auto& jr = doc["run"];
+  s.run.dt = jr["dt"].get<double>();
+  s.run.transient_strain = jr["transient_strain"].get<double>();
+  s.run.measure_strain = jr["measure_strain"].get<double>();
+  s.run.sample_every_strain = jr["sample_every_strain"].get<double>();
+  s.run.skin = jr["skin"].get<double>();
+  s.run.progress_every_seconds = jr["progress_every_seconds"].get<double>();
+  s.threads = doc["threads"].get<int>();
+
+  // Checks the schema cannot express.
+  check(s.particles.radii.size() == s.particles.number_fractions.size(), "scene.particles.number_fractions",
+        "has " + std::to_string(s.particles.number_fractions.size()) + " entries but radii has " +
+            std::to_string(s.particles.radii.size()) + "; allowed: one fraction per radius");
+  const double fsum = std::accumulate(s.particles.number_fractions.begin(), s.particles.number_fractions.end(), 0.0);
+  check(std::fabs(fsum - 1.0) < 1e-6, "scene.particles.number_fractions",
+        "sums to " + fmt(fsum) + "; allowed: fractions that sum to 1");
+  check(s.particles.initial_phi < s.protocol.phi || s.particles.grow_steps == 0, "scene.particles.preparation.initial_phi",
+        "got " + fmt(s.particles.initial_phi) + "; allowed: below the target phi " + fmt(s.protocol.phi));
+  if (s.protocol.shear_rate > 0) {
+    const double steps_per_sample = s.run.sample_every_strain / (s.protocol.shear_rate * s.run.dt);
+    check(steps_per_sample >= 1, "scene.run.sample_every_strain",
+          "got " + fmt(s.run.sample_every_strain) + ", less than one time step of strain (" +
+              fmt(s.protocol.shear_rate * s.run.dt) + "); allowed: >= shear_rate * dt");
+  } else {
+    check(false, "scene.protocol.shear_rate", "got 0; allowed: > 0 for a sheared run (strain windows need shear)");
+  }
+
+  const auto L = s.box_lengths();
+  const double need = 2.0 * (2.0 * s.max_radius() + s.run.skin);
+  for (int d = 0; d < 3; ++d) {
+    check(L[d] > need, "scene.particles.count",
+          "the box side L_" + std::string(1, "xyz"[d]) + " = " + fmt(L[d]) + " is too small for the minimum image (needs > " +
+              fmt(need) + " = 2 (2 r_max + skin)); allowed: more particles or a different box.aspect");
+  }
+
+  const TimeStepLimits lim = contact_time_step_limits(s);
+  check(s.run.dt < lim.critical, "scene.run.dt",
+        "got " + fmt(s.run.dt) + ", at or above the stability limit " + fmt(lim.critical) +
+            " of the stiffest contact (contact time " + fmt(lim.contact_time) + "); allowed: dt < " +
+            fmt(lim.critical) + ", recommended <= " + fmt(lim.recommended));
+
+  s.json = doc;
+  return s;
+}
+
+Scene load_scene_file(const std::string& path) { return load_scene(read_json_file(path, "scene file")); }
+
+}  // namespace grains

@@ -1,0 +1,120 @@
+#include "simulation.hpp"
+
+#include <cmath>
+#include <numbers>
+#include <sstream>
+
+#include "core/error.hpp"
+#include "integrate/velocity_verlet.hpp"
+#include "prepare/packing.hpp"
+
+namespace grains {
+
+Simulation::Simulation(const Scene& scene)
+    : scene_(scene),
+      threads_(scene.threads),
+      law_(HookeanContact::make(scene.contact.stiffness, scene.contact.friction, scene.contact.restitution,
+                                scene.contact.tangential_stiffness_ratio, scene.contact.tangential_damping_ratio)),
+      protocol_(make_protocol(scene)) {
+  neighbors_.skin = scene.run.skin;
+}
+
+void Simulation::prepare() {
+  generate_packing(scene_, particles_, box_, threads_);
+  // Shear starts from the affine profile v = (shear_rate * y, 0, 0), spins at rest.
+  protocol_->start(box_);
+  for (Body& b : particles_.body) {
+    b.vx = box_.shear_rate * b.y;
+    b.vy = b.vz = 0;
+    b.wx = b.wy = b.wz = 0;
+  }
+  neighbors_ = NeighborList{};
+  neighbors_.skin = scene_.run.skin;
+  initialise();
+}
+
+void Simulation::start_from_state() {
+  protocol_->start(box_);
+  initialise();
+}
+
+void Simulation::initialise() {
+  solid_volume_ = particles_.solid_volume();
+  neighbors_.build(particles_, box_, threads_);
+  compute_forces(true);
+}
+
+void Simulation::compute_forces(bool with_stress) {
+  contact_forces_.compute(particles_, box_, neighbors_, law_, scene_.run.dt, threads_, with_stress, stats_);
+  stress_valid_ = with_stress;
+  if (!(stats_.max_overlap_ratio <= kMaxOverlapRatio)) {
+    std::ostringstream s;
+    s << "overlap beyond " << kMaxOverlapRatio << " of the smaller radius";
+    unstable(s.str());
+  }
+}
+
+void Simulation::unstable(const std::string& cause) const {
+  std::ostringstream s;
+  s << "run stopped at step " << step_ << " (strain " << strain_ << "): " << cause << ".";
+  const TimeStepLimits lim = contact_time_step_limits(scene_);
+  if (stats_.worst_i >= 0) {
+    const Body& a = particles_.body[stats_.worst_i];
+    const Body& b = particles_.body[stats_.worst_j];
+    double dvx;
+    const Vec3 d = box_.minimum_image({a.x - b.x, a.y - b.y, a.z - b.z}, dvx);
+    Vec3 v{a.vx - b.vx + dvx, a.vy - b.vy, a.vz - b.vz};
+    const double dist = norm(d);
+    const double vn = dist > 0 ? dot(v, d) / dist : 0.0;
+    const double meff = a.mass * b.mass / (a.mass + b.mass);
+    const double tc = std::numbers::pi * std::sqrt(meff / law_.kn);
+    s << " Worst pair: particles " << particles_.id[stats_.worst_i] << " and " << particles_.id[stats_.worst_j]
+      << " (radii " << a.radius << ", " << b.radius << "), overlap " << stats_.worst_overlap << " = "
+      << stats_.max_overlap_ratio << " of the smaller radius, normal relative speed " << vn << ".";
+    s << " Its contact time is " << tc << "; a safe time step is <= " << tc / 50 << " (scene dt " << scene_.run.dt
+      << ", stability limit of the stiffest pair " << lim.critical << ").";
+    s << " If dt is already safe, the load is too large for the stiffness: overlaps scale as stress/k.";
+  } else {
+    s << " A safe time step for the stiffest contact is <= " << lim.recommended << " (scene dt " << scene_.run.dt << ").";
+  }
+  throw InstabilityError(s.str());
+}
+
+void Simulation::step(bool with_stress) {
+  const double dt = scene_.run.dt;
+  kick(particles_, 0.5 * dt, threads_);
+  box_.advance(dt);
+  neighbors_.add_strain(box_.shear_rate * dt);
+  const DriftResult dr = drift(particles_, box_, dt, threads_);
+  ++step_;
+  time_ += dt;
+  strain_ += box_.shear_rate * dt;
+  if (!dr.finite) unstable("a position or velocity is no longer finite");
+  const bool protocol_stress = protocol_->needs_stress_every_step();
+  if (neighbors_.needs_rebuild(dr.max_displacement, box_)) neighbors_.build(particles_, box_, threads_);
+  compute_forces(with_stress || protocol_stress);
+  if (protocol_stress) {
+    const StressTensor s = pair_stress(stats_.virial, box_.volume());
+    protocol_->update(particles_, box_, &s, dt);
+  } else {
+    protocol_->update(particles_, box_, nullptr, dt);
+  }
+  kick(particles_, 0.5 * dt, threads_);
+}
+
+Sample Simulation::sample() {
+  Sample s;
+  s.step = step_;
+  s.time = time_;
+  s.strain = strain_;
+  s.contact = stress_valid_ ? pair_stress(stats_.virial, box_.volume()) : StressTensor{};
+  s.kinetic = kinetic_stress(particles_, box_, threads_);
+  s.phi = solid_volume_ / box_.volume();
+  s.z = contact_counter_.measure(particles_, box_, neighbors_);
+  s.energy = kinetic_energy(particles_, box_);
+  s.ly = box_.ly;
+  s.shear_rate = box_.shear_rate;
+  return s;
+}
+
+}  // namespace grains

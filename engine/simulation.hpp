@@ -1,0 +1,94 @@
+#pragma once
+// One realisation: the parts a scene names, assembled, and the time step that drives them.
+// Step: kick(dt/2), box and protocol advance, drift, neighbour rebuild when the skin could be
+// crossed, contact forces (with the stress only when someone asks), kick(dt/2).
+#include <memory>
+
+#include "contact/contact_forces.hpp"
+#include "contact/hookean_contact.hpp"
+#include "neighbor/neighbor_list.hpp"
+#include "observables/contact_number.hpp"
+#include "observables/stress.hpp"
+#include "protocols/protocol.hpp"
+#include "scene/scene.hpp"
+#include "state/lees_edwards_box.hpp"
+#include "state/particles.hpp"
+
+namespace grains {
+
+// Observables at one instant.
+struct Sample {
+  long step = 0;
+  double time = 0, strain = 0;
+  StressTensor contact, kinetic;
+  double phi = 0;
+  ContactNumber z;
+  KineticEnergy energy;
+  double ly = 0, shear_rate = 0;
+};
+
+class Simulation {
+ public:
+  // Overlaps beyond this fraction of the smaller radius stop the run with a diagnosis.
+  static constexpr double kMaxOverlapRatio = 0.5;
+
+  explicit Simulation(const Scene& scene);
+
+  // Generates the packing, starts the shear from the affine profile and evaluates the
+  // initial forces. Alternatively a checkpoint restores the state (see io/checkpoint).
+  void prepare();
+  // Starts the protocol and evaluates the forces of a configuration set by the caller
+  // (particles and box already filled in: tests, imported states).
+  void start_from_state();
+
+  // One time step; with_stress: accumulate the pair stress this step (for a sample).
+  void step(bool with_stress);
+
+  // Observables of the current state; the pair stress is that of the last step, which must
+  // have been run with_stress (or be the initial evaluation).
+  Sample sample();
+
+  const Scene& scene() const { return scene_; }
+  ParticleState& particles() { return particles_; }
+  const ParticleState& particles() const { return particles_; }
+  LeesEdwardsBox& box() { return box_; }
+  const LeesEdwardsBox& box() const { return box_; }
+  NeighborList& neighbors() { return neighbors_; }
+  const NeighborList& neighbors() const { return neighbors_; }
+  const HookeanContact& contact_law() const { return law_; }
+  HookeanContact& contact_law() { return law_; }
+  Protocol& protocol() { return *protocol_; }
+  int threads() const { return threads_; }
+  void set_threads(int t) { threads_ = t; }
+
+  long step_count() const { return step_; }
+  double time() const { return time_; }
+  double strain() const { return strain_; }
+  const ContactStepStats& last_contact_stats() const { return stats_; }
+  double solid_volume() const { return solid_volume_; }
+
+  // Restores counters after a checkpoint.
+  void set_counters(long step, double time, double strain) { step_ = step; time_ = time; strain_ = strain; }
+
+ private:
+  void initialise();
+  void compute_forces(bool with_stress);
+  [[noreturn]] void unstable(const std::string& cause) const;
+
+  Scene scene_;
+  int threads_;
+  ParticleState particles_;
+  LeesEdwardsBox box_;
+  NeighborList neighbors_;
+  HookeanContact law_;
+  ContactForces contact_forces_;
+  ContactCounter contact_counter_;
+  std::unique_ptr<Protocol> protocol_;
+  ContactStepStats stats_;
+  bool stress_valid_ = false;
+  long step_ = 0;
+  double time_ = 0, strain_ = 0;
+  double solid_volume_ = 0;
+};
+
+}  // namespace grains

@@ -1,0 +1,40 @@
+#include "state/particles.hpp"
+
+#include <cmath>
+#include <numbers>
+
+namespace grains {
+
+void ParticleState::set_sphere(std::size_t i, double radius, double density) {
+  Body& b = body[i];
+  b.radius = radius;
+  b.mass = density * 4.0 / 3.0 * std::numbers::pi * radius * radius * radius;
+  b.inv_mass = 1.0 / b.mass;
+  b.inv_inertia = 1.0 / (0.4 * b.mass * radius * radius);
+}
+
+namespace {
+template <class T, class S>
+void apply(std::vector<T>& v, const std::vector<std::int32_t>& order, S& scratch) {
+  scratch.resize(v.size());
+  for (std::size_t k = 0; k < order.size(); ++k) scratch[k] = v[order[k]];
+  v.swap(scratch);
+}
+}  // namespace
+
+void ParticleState::permute(const std::vector<std::int32_t>& order) {
+  apply(body, order, scratch_body_);
+  apply(force, order, scratch_vec_);
+  apply(torque, order, scratch_vec_);
+  apply(displacement, order, scratch_vec_);
+  apply(id, order, scratch_int_);
+  apply(species, order, scratch_int_);
+}
+
+double ParticleState::solid_volume() const {
+  double v = 0;
+  for (const Body& b : body) v += 4.0 / 3.0 * std::numbers::pi * b.radius * b.radius * b.radius;
+  return v;
+}
+
+}  // namespace grains

@@ -1,0 +1,93 @@
+#pragma once
+// Small systems for tests: scenes built in code and configurations placed by hand.
+#include <cmath>
+#include <numbers>
+
+#include "core/random.hpp"
+#include "scene/scene.hpp"
+#include "simulation.hpp"
+
+namespace grains::testing {
+
+// A scene struct filled directly (no file): dry frictional Hookean spheres, fixed volume.
+inline Scene basic_scene(double friction = 0.5, double restitution = 0.5, double dt = 0.01, double shear_rate = 0.0) {
+  Scene s;
+  s.particles.count = 2;
+  s.particles.radii = {1.0, 1.4};
+  s.particles.number_fractions = {0.5, 0.5};
+  s.particles.seed = 1;
+  s.contact.stiffness = 1.0;
+  s.contact.friction = friction;
+  s.contact.restitution = restitution;
+  s.protocol.type = ProtocolType::FixedVolume;
+  s.protocol.phi = 0.5;
+  s.protocol.shear_rate = shear_rate;
+  s.run.dt = dt;
+  s.run.skin = 0.3;
+  s.threads = 1;
+  return s;
+}
+
+// Appends a particle at rest.
+inline void add_particle(ParticleState& p, double x, double y, double z, double r, double density = 1.0) {
+  const std::size_t i = p.size();
+  p.body.push_back(Body{});
+  p.force.push_back({});
+  p.torque.push_back({});
+  p.displacement.push_back({});
+  p.id.push_back(static_cast<std::int32_t>(i));
+  p.species.push_back(r > 1.2 ? 1 : 0);
+  p.set_sphere(i, r, density);
+  Body& b = p.body[i];
+  b.x = x; b.y = y; b.z = z;
+  b.vx = b.vy = b.vz = b.wx = b.wy = b.wz = 0;
+}
+
+// n bidisperse spheres at random non-overlapping positions in a cube
+// sized for volume fraction phi, with random velocities of scale v.
+inline void random_gas(ParticleState& p, LeesEdwardsBox& box, int n, double phi, std::uint64_t seed, double v) {
+  Random rng(seed);
+  double vs = 0;
+  std::vector<double> r(n);
+  for (int i = 0; i < n; ++i) {
+    r[i] = (i % 2) ? 1.4 : 1.0;
+    vs += 4.0 / 3.0 * std::numbers::pi * r[i] * r[i] * r[i];
+  }
+  const double L = std::cbrt(vs / phi);
+  box = LeesEdwardsBox{L, L, L, 0.0, 0.0};
+  p = ParticleState{};
+  for (int i = 0; i < n; ++i) {
+    // Random sequential insertion: no initial overlaps (feasible well below phi ~ 0.3).
+    double x, y, z;
+    for (int attempt = 0;; ++attempt) {
+      x = rng.uniform(0, L); y = rng.uniform(0, L); z = rng.uniform(0, L);
+      bool free = true;
+      for (int j = 0; j < i && free; ++j) {
+        double dvx;
+        const Vec3 d = box.minimum_image({x - p.body[j].x, y - p.body[j].y, z - p.body[j].z}, dvx);
+        free = dot(d, d) > (r[i] + r[j]) * (r[i] + r[j]);
+      }
+      if (free || attempt > 100000) break;
+    }
+    add_particle(p, x, y, z, r[i]);
+    Body& b = p.body[i];
+    b.vx = v * (2 * rng.uniform() - 1);
+    b.vy = v * (2 * rng.uniform() - 1);
+    b.vz = v * (2 * rng.uniform() - 1);
+  }
+}
+
+// Scene for a small dense sheared packing prepared by the engine's own generator.
+inline Scene packed_scene(int n, double phi, double shear_rate, std::uint64_t seed = 3, double friction = 0.5) {
+  Scene s = basic_scene(friction, 0.5, 0.01, shear_rate);
+  s.particles.count = n;
+  s.particles.seed = seed;
+  s.particles.grow_steps = 4000;
+  s.particles.relax_steps = 1000;
+  s.protocol.phi = phi;
+  s.run.transient_strain = 0;
+  s.run.measure_strain = 1;
+  return s;
+}
+
+}  // namespace grains::testing
