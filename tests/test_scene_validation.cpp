@@ -1,0 +1,145 @@
+// Bad scenes give an error that names the field and the allowed range, and grains exits
+// non-zero; good scenes are normalised (1 and 1.0 alike, defaults filled in).
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <fstream>
+#include <string>
+
+#include "core/error.hpp"
+#include "scene/scene.hpp"
+#include "scene/schema_validator.hpp"
+
+using namespace grains;
+
+namespace {
+nlohmann::json good() {
+  return nlohmann::json::parse(R"({
+    "particles": {"count": 2000, "radii": [1.0, 1.4], "number_fractions": [0.5, 0.5], "seed": 7},
+    "contact":   {"stiffness": 1.0, "friction": 0.5, "restitution": 0.5},
+    "protocol":  {"type": "fixed_volume", "phi": 0.58, "shear_rate": 1e-3},
+    "run":       {"dt": 0.01, "transient_strain": 1.0, "measure_strain": 4.0, "sample_every_strain": 0.01},
+    "threads": 1})");
+}
+
+std::string error_of(const nlohmann::json& doc) {
+  try {
+    load_scene(doc);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+void expect_error(const nlohmann::json& doc, const std::vector<std::string>& parts) {
+  const std::string msg = error_of(doc);
+  ASSERT_FALSE(msg.empty()) << "accepted: " << doc.dump();
+  for (const std::string& p : parts) EXPECT_NE(msg.find(p), std::string::npos) << "'" << p << "' not in: " << msg;
+}
+}  // namespace
+
+TEST(SceneValidation, GoodSceneLoadsWithDefaults) {
+  const Scene s = load_scene(good());
+  EXPECT_EQ(s.particles.count, 2000);
+  EXPECT_DOUBLE_EQ(s.run.skin, 0.3);
+  EXPECT_TRUE(s.json["run"].contains("skin"));
+  EXPECT_DOUBLE_EQ(s.contact.tangential_stiffness_ratio, 2.0 / 7.0);
+}
+
+TEST(SceneValidation, IntegersAndFloatsNormaliseToTheSchemaType) {
+  nlohmann::json a = good(), b = good();
+  a["particles"]["count"] = 2000.0;
+  a["contact"]["stiffness"] = 1;
+  EXPECT_EQ(load_scene(a).json.dump(), load_scene(b).json.dump());
+}
+
+TEST(SceneValidation, MissingFieldIsNamed) {
+  nlohmann::json d = good();
+  d["protocol"].erase("phi");
+  expect_error(d, {"scene.protocol.phi", "missing", "0.01 <= value <= 0.74"});
+}
+
+TEST(SceneValidation, WrongTypeIsNamed) {
+  nlohmann::json d = good();
+  d["particles"]["count"] = "many";
+  expect_error(d, {"scene.particles.count", "integer", "2 <= value"});
+}
+
+TEST(SceneValidation, PhiOutOfRangeIsNamedWithItsRange) {
+  nlohmann::json d = good();
+  d["protocol"]["phi"] = 0.9;
+  expect_error(d, {"scene.protocol.phi", "0.9", "0.01 <= value <= 0.74"});
+}
+
+TEST(SceneValidation, NegativeStiffnessIsNamedWithItsRange) {
+  nlohmann::json d = good();
+  d["contact"]["stiffness"] = -1.0;
+  expect_error(d, {"scene.contact.stiffness", "0 < value"});
+}
+
+TEST(SceneValidation, UnknownKeyIsNamedWithTheAllowedKeys) {
+  nlohmann::json d = good();
+  d["contact"]["stifness"] = 1.0;
+  expect_error(d, {"scene.contact.stifness", "unknown key", "stiffness", "friction"});
+  nlohmann::json e = good();
+  e["lubrikation"] = nlohmann::json::object();
+  expect_error(e, {"scene.lubrikation", "unknown key"});
+}
+
+TEST(SceneValidation, UnknownProtocolTypeIsNamed) {
+  nlohmann::json d = good();
+  d["protocol"]["type"] = "fixed_pressure";
+  expect_error(d, {"scene.protocol.type", "one of", "fixed_volume"});
+}
+
+TEST(SceneValidation, PhysicsChecksNameTheField) {
+  nlohmann::json d = good();
+  d["particles"]["number_fractions"] = {0.5, 0.6};
+  expect_error(d, {"scene.particles.number_fractions", "sums to 1.1"});
+  nlohmann::json e = good();
+  e["particles"]["count"] = 10;
+  expect_error(e, {"scene.particles.count", "too small for the minimum image"});
+  nlohmann::json f = good();
+  f["run"]["dt"] = 5.0;
+  expect_error(f, {"scene.run.dt", "stability limit"});
+  nlohmann::json g = good();
+  g["contact"]["stiffness"] = 1e4;  // contacts 100x faster: the limit drops to ~0.023
+  g["run"]["dt"] = 0.05;
+  expect_error(g, {"scene.run.dt", "allowed: dt <"});
+}
+
+TEST(SceneValidation, NotJsonGivesLineAndColumn) {
+  try {
+    parse_json_text("{\n  \"particles\": {\"count\": 20,,}\n}", "scene file 'x.json'");
+    FAIL();
+  } catch (const InputError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("not valid JSON"), std::string::npos) << m;
+    EXPECT_NE(m.find("line 2"), std::string::npos) << m;
+  }
+}
+
+namespace {
+int run_grains(const std::string& args, std::string& stderr_text) {
+  const std::string err = ::testing::TempDir() + "/grains_stderr.txt";
+  const int rc = std::system((std::string(GRAINS_EXE) + " " + args + " > /dev/null 2> " + err).c_str());
+  std::ifstream in(err);
+  stderr_text.assign(std::istreambuf_iterator<char>(in), {});
+  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+}
+}  // namespace
+
+TEST(SceneValidation, CommandLineExitsNonZeroWithTheMessage) {
+  const std::string path = ::testing::TempDir() + "/bad_scene.json";
+  nlohmann::json d = good();
+  d["protocol"]["phi"] = 0.9;
+  std::ofstream(path) << d.dump();
+  std::string err;
+  EXPECT_EQ(run_grains("run " + path, err), 2);
+  EXPECT_NE(err.find("scene.protocol.phi"), std::string::npos) << err;
+  std::ofstream(path) << "{ not json";
+  EXPECT_EQ(run_grains("run " + path, err), 2);
+  EXPECT_NE(err.find("not valid JSON"), std::string::npos) << err;
+  EXPECT_EQ(run_grains("run /nonexistent/scene.json", err), 2);
+  EXPECT_NE(err.find("cannot read"), std::string::npos) << err;
+}
