@@ -16,6 +16,9 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   try {
     return action ? action() : 0;
+  } catch (const grains::Interrupted& e) {
+    std::cerr << "grains: " << e.what() << "\n";
+    return 128 + e.signal;
   } catch (const grains::InputError& e) {
     std::cerr << "grains: " << e.what() << "\n";
     return 2;

@@ -8,10 +8,15 @@ add_library(grains_engine
   observables/stress.cpp
   observables/contact_number.cpp
   protocols/protocol.cpp
+  protocols/fixed_normal_stress.cpp
+  protocols/fixed_shear_stress.cpp
   prepare/packing.cpp
   scene/schema_validator.cpp
   scene/scene.cpp
   stats/block_average.cpp
+  stats/trend.cpp
+  io/checkpoint.cpp
+  run/stop_signals.cpp
   run/summary.cpp
   run/runner.cpp
   simulation.cpp

@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "core/error.hpp"
+#include "io/binary_io.hpp"
 #include "integrate/velocity_verlet.hpp"
 #include "prepare/packing.hpp"
 
@@ -100,6 +101,59 @@ void Simulation::step(bool with_stress) {
     protocol_->update(particles_, box_, nullptr, dt);
   }
   kick(particles_, 0.5 * dt, threads_);
+}
+
+void Simulation::save_state(BinaryWriter& w) const {
+  w.put(step_);
+  w.put(time_);
+  w.put(strain_);
+  w.put(solid_volume_);
+  w.put(box_);
+  w.put_vector(particles_.body);
+  w.put_vector(particles_.force);
+  w.put_vector(particles_.torque);
+  w.put_vector(particles_.displacement);
+  w.put_vector(particles_.id);
+  w.put_vector(particles_.species);
+  w.put_vector(neighbors_.pair_i);
+  w.put_vector(neighbors_.pair_j);
+  w.put_vector(neighbors_.history);
+  w.put(neighbors_.build_state());
+  w.put(neighbors_.max_radius());
+  w.put(stats_.virial);
+  w.put(stats_.contacts);
+  w.put(stats_.max_overlap_ratio);
+  w.put(stress_valid_);
+  w.put_string(protocol_->state().dump());
+}
+
+void Simulation::load_state(BinaryReader& r) {
+  step_ = r.get<long>();
+  time_ = r.get<double>();
+  strain_ = r.get<double>();
+  solid_volume_ = r.get<double>();
+  box_ = r.get<LeesEdwardsBox>();
+  r.get_vector(particles_.body);
+  r.get_vector(particles_.force);
+  r.get_vector(particles_.torque);
+  r.get_vector(particles_.displacement);
+  r.get_vector(particles_.id);
+  r.get_vector(particles_.species);
+  const std::size_t n = particles_.body.size();
+  if (particles_.force.size() != n || particles_.id.size() != n || n != static_cast<std::size_t>(scene_.particles.count))
+    throw CheckpointError("inconsistent particle arrays");
+  r.get_vector(neighbors_.pair_i);
+  r.get_vector(neighbors_.pair_j);
+  r.get_vector(neighbors_.history);
+  const auto bs = r.get<NeighborList::BuildState>();
+  const double rmax = r.get<double>();
+  neighbors_.restore(bs, rmax);
+  stats_ = ContactStepStats{};
+  stats_.virial = r.get<Tensor3>();
+  stats_.contacts = r.get<long>();
+  stats_.max_overlap_ratio = r.get<double>();
+  stress_valid_ = r.get<bool>();
+  protocol_->restore(nlohmann::json::parse(r.get_string()));
 }
 
 Sample Simulation::sample() {

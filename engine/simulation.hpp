@@ -5,6 +5,7 @@
 #include <memory>
 
 #include "contact/contact_forces.hpp"
+#include "io/binary_io.hpp"
 #include "contact/hookean_contact.hpp"
 #include "neighbor/neighbor_list.hpp"
 #include "observables/contact_number.hpp"
@@ -25,6 +26,7 @@ struct Sample {
   ContactNumber z;
   KineticEnergy energy;
   double ly = 0, shear_rate = 0;
+  double cpu_seconds = 0;  // CPU time the run had spent when this sample was taken (runner)
 };
 
 class Simulation {
@@ -58,6 +60,7 @@ class Simulation {
   const HookeanContact& contact_law() const { return law_; }
   HookeanContact& contact_law() { return law_; }
   Protocol& protocol() { return *protocol_; }
+  const Protocol& protocol() const { return *protocol_; }
   int threads() const { return threads_; }
   void set_threads(int t) { threads_ = t; }
 
@@ -67,8 +70,10 @@ class Simulation {
   const ContactStepStats& last_contact_stats() const { return stats_; }
   double solid_volume() const { return solid_volume_; }
 
-  // Restores counters after a checkpoint.
-  void set_counters(long step, double time, double strain) { step_ = step; time_ = time; strain_ = strain; }
+  // Everything the next step depends on, for checkpoints: a restored simulation continues
+  // bit for bit (same particle order, neighbour list, springs, forces, controller state).
+  void save_state(BinaryWriter& w) const;
+  void load_state(BinaryReader& r);
 
  private:
   void initialise();

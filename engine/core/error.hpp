@@ -21,3 +21,11 @@ struct CheckpointError : std::runtime_error {
 };
 
 }  // namespace grains
+
+namespace grains {
+// A run stopped by SIGINT/SIGTERM after writing its checkpoint.
+struct Interrupted : std::runtime_error {
+  int signal;
+  Interrupted(int sig, const std::string& what) : std::runtime_error(what), signal(sig) {}
+};
+}  // namespace grains

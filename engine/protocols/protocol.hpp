@@ -28,6 +28,15 @@ class Protocol {
   virtual void update(ParticleState& p, LeesEdwardsBox& box, const StressTensor* stress, double dt) {
     (void)p; (void)box; (void)stress; (void)dt;
   }
+  // Start-up phase (fixed normal stress): samples taken during it are not averaged.
+  virtual bool in_startup() const { return false; }
+  virtual double startup_end_strain() const { return 0; }
+  // Flow arrest (fixed shear stress): the run stops and reports it.
+  virtual bool arrested() const { return false; }
+  // The measured window starts: controllers begin their set-point statistics.
+  virtual void begin_measurement() {}
+  // How well the set point held over the measured window, for the summary (null: nothing).
+  virtual nlohmann::json report() const { return nullptr; }
   // Controller state for checkpoints.
   virtual nlohmann::json state() const { return nlohmann::json::object(); }
   virtual void restore(const nlohmann::json& s) { (void)s; }

@@ -1,18 +1,17 @@
 #include "run/runner.hpp"
 
 #include <sys/resource.h>
-#include <unistd.h>
 
 #include <chrono>
 #include <cmath>
-#include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <iomanip>
 #include <iostream>
 #include <sstream>
 
 #include "core/error.hpp"
+#include "io/checkpoint.hpp"
+#include "run/stop_signals.hpp"
 #include "run/summary.hpp"
 #include "version.hpp"
 
@@ -29,6 +28,17 @@ double wall_seconds() {
   return duration<double>(steady_clock::now().time_since_epoch()).count();
 }
 
+const char* outcome_name(Outcome o) {
+  switch (o) {
+    case Outcome::Running: return "running";
+    case Outcome::Completed: return "completed";
+    case Outcome::TargetErrorReached: return "target_error_reached";
+    case Outcome::MaxStrainReached: return "max_strain_reached";
+    case Outcome::Arrested: return "arrested";
+  }
+  return "?";
+}
+
 namespace {
 std::string duration_text(double s) {
   if (!std::isfinite(s) || s < 0) return "?";
@@ -39,24 +49,56 @@ std::string duration_text(double s) {
   else o << t << "s";
   return o.str();
 }
+
+// The quantities the progress line shows for each protocol.
+std::vector<std::string> progress_quantities(const Scene& s) {
+  switch (s.protocol.type) {
+    case ProtocolType::FixedNormalStress: return {"mu", "phi"};
+    case ProtocolType::FixedShearStress: return {"shear_rate", "sigma_yy"};
+    default: return {"sigma_xy", "mu"};
+  }
+}
 }  // namespace
 
 Runner::Runner(const Scene& scene, RunOptions options) : scene_(scene), opt_(std::move(options)), sim_(scene) {
   if (opt_.threads > 0) sim_.set_threads(opt_.threads);
 }
 
-void Runner::open_timeseries() {
+Runner::~Runner() = default;
+
+double Runner::cpu_now() const { return st_.cpu_used + cpu_seconds() - session_cpu_start_; }
+double Runner::wall_now() const { return st_.wall_used + wall_seconds() - session_wall_start_; }
+
+std::string Runner::canonical_scene() const {
+  nlohmann::json j = scene_.json;
+  j.erase("threads");  // a resource, not physics: a run may resume on another thread count
+  return j.dump();
+}
+
+void Runner::open_timeseries(bool append) {
   if (opt_.out_dir.empty()) return;
-  std::filesystem::create_directories(opt_.out_dir);
-  timeseries_ = std::make_unique<std::ofstream>(opt_.out_dir + "/timeseries.csv");
-  if (!*timeseries_) throw InputError("cannot write " + opt_.out_dir + "/timeseries.csv");
-  *timeseries_ << "step,time,strain,measured,sigma_xy,sigma_yy,sigma_xx,sigma_zz,sigma_xz,sigma_yz,"
-                  "kinetic_sigma_xy,kinetic_sigma_yy,kinetic_sigma_xx,kinetic_sigma_zz,phi,z,"
-                  "z_without_rattlers,rattler_fraction,kinetic_energy,rotational_energy,ly,shear_rate\n";
+  const std::string path = opt_.out_dir + "/timeseries.csv";
+  if (append) {
+    // Drop rows written after the checkpoint: they will be produced again.
+    std::filesystem::resize_file(path, st_.timeseries_bytes);
+    timeseries_ = std::make_unique<std::ofstream>(path, std::ios::app);
+  } else {
+    timeseries_ = std::make_unique<std::ofstream>(path, std::ios::trunc);
+    *timeseries_ << "step,time,strain,measured,sigma_xy,sigma_yy,sigma_xx,sigma_zz,sigma_xz,sigma_yz,"
+                    "kinetic_sigma_xy,kinetic_sigma_yy,kinetic_sigma_xx,kinetic_sigma_zz,phi,z,"
+                    "z_without_rattlers,rattler_fraction,kinetic_energy,rotational_energy,ly,shear_rate,"
+                    "cpu_seconds\n";
+  }
+  if (!*timeseries_) throw InputError("cannot write " + path);
   *timeseries_ << std::setprecision(10);
 }
 
-void Runner::write_row(const Sample& s, bool measured) {
+void Runner::take_sample() {
+  Sample s = sim_.sample();
+  s.cpu_seconds = cpu_now();
+  const bool measured = st_.phase == static_cast<int>(Phase::Measure);
+  if (measured) samples_.push_back(s);
+  ++st_.total_samples;
   if (!timeseries_) return;
   std::ostream& o = *timeseries_;
   o << s.step << ',' << s.time << ',' << s.strain << ',' << (measured ? 1 : 0) << ',' << s.contact.xy() << ','
@@ -64,57 +106,125 @@ void Runner::write_row(const Sample& s, bool measured) {
     << s.contact.sigma[5] << ',' << s.kinetic.xy() << ',' << s.kinetic.yy() << ',' << s.kinetic.xx() << ','
     << s.kinetic.zz() << ',' << s.phi << ',' << s.z.z << ',' << s.z.z_without_rattlers << ','
     << s.z.rattler_fraction << ',' << s.energy.translational << ',' << s.energy.rotational << ',' << s.ly << ','
-    << s.shear_rate << '\n';
+    << s.shear_rate << ',' << s.cpu_seconds << '\n';
 }
 
-void Runner::take_sample() {
-  const Sample s = sim_.sample();
-  const bool measured = s.strain > scene_.run.transient_strain * (1 + 1e-12) + 1e-12;
-  if (measured) samples_.push_back(s);
-  ++total_samples_;
-  write_row(s, measured);
+void Runner::update_phase() {
+  if (st_.phase == static_cast<int>(Phase::Startup) && !sim_.protocol().in_startup()) {
+    st_.phase = static_cast<int>(Phase::Transient);
+    st_.measure_start = sim_.protocol().startup_end_strain() + scene_.run.transient_strain;
+  }
+  const double dstrain = sim_.box().shear_rate * scene_.run.dt;
+  if (st_.phase == static_cast<int>(Phase::Transient) && sim_.strain() >= st_.measure_start - 0.5 * dstrain) {
+    st_.phase = static_cast<int>(Phase::Measure);
+    st_.measure_start = sim_.strain();
+    sim_.protocol().begin_measurement();
+  }
+}
+
+bool Runner::finished() {
+  if (sim_.protocol().arrested()) {
+    outcome_ = Outcome::Arrested;
+    return true;
+  }
+  if (st_.phase != static_cast<int>(Phase::Measure) || samples_.empty()) return false;
+  const double ds = scene_.run.sample_every_strain;
+  const double measured = samples_.back().strain - st_.measure_start;
+  if (measured < scene_.run.measure_strain - 0.5 * ds) return false;
+  if (scene_.run.target_relative_error <= 0) {
+    outcome_ = Outcome::Completed;
+    return true;
+  }
+  // Target error: every target quantity below it (checked every 10 samples: O(n) each).
+  if (samples_.size() % 10 == 0) {
+    const SeriesSet s = measured_series(samples_);
+    bool all = true;
+    for (const std::string& q : scene_.run.target_quantities) {
+      const BlockEstimate e = estimate(s, q);
+      if (!e.converged || e.mean == 0 || std::fabs(e.stderr_ / e.mean) > scene_.run.target_relative_error) all = false;
+    }
+    if (all) {
+      outcome_ = Outcome::TargetErrorReached;
+      return true;
+    }
+  }
+  if (sim_.strain() >= scene_.run.max_strain - 0.5 * ds) {
+    outcome_ = Outcome::MaxStrainReached;
+    return true;
+  }
+  return false;
 }
 
 void Runner::progress(bool final) {
-  if (!opt_.progress) return;
   const double now = wall_seconds();
   if (!final && now - last_progress_ < scene_.run.progress_every_seconds) return;
   last_progress_ = now;
-  const double end = scene_.run.transient_strain + scene_.run.measure_strain;
+  if (timeseries_) timeseries_->flush();
   const double strain = sim_.strain();
-  const double elapsed = now - wall_start_ - wall_prepare_;
-  const double rate = (sim_.step_count() - steps_at_start_) / std::max(1e-9, elapsed);
-  const double eta = sim_.box().shear_rate > 0
-                         ? (end - strain) / (sim_.box().shear_rate * scene_.run.dt) / std::max(rate, 1e-9)
-                         : NAN;
+  const double end = st_.phase == static_cast<int>(Phase::Startup)
+                         ? scene_.run.transient_strain + scene_.run.measure_strain + strain
+                         : st_.measure_start + scene_.run.measure_strain;
+  const double elapsed = now - session_wall_start_ - (st_.resumes == 0 ? st_.prepare_wall : 0.0);
+  const double rate = (sim_.step_count() - st_.steps_at_session_start) / std::max(1e-9, elapsed);
+  const double dstrain = sim_.box().shear_rate * scene_.run.dt;
+  const double eta = dstrain > 0 ? (end - strain) / dstrain / std::max(rate, 1e-9) : NAN;
+  static const char* names[] = {"start-up", "transient", "measure"};
+  const char* phase = final ? outcome_name(outcome_) : names[st_.phase];
+  if (!opt_.progress_file.empty()) {
+    const nlohmann::json p = {{"phase", phase}, {"strain", strain}, {"target_strain", end},
+                              {"steps", sim_.step_count()}, {"steps_per_second", rate},
+                              {"eta_seconds", final ? 0.0 : (std::isfinite(eta) ? eta : -1.0)}};
+    write_file_atomically(opt_.progress_file, p.dump() + "\n");
+  }
+  if (!opt_.progress) return;
   std::ostringstream o;
-  o << "[grains] " << (strain <= scene_.run.transient_strain ? "transient" : "measure  ") << " strain "
-    << std::fixed << std::setprecision(3) << strain << "/" << end << std::defaultfloat << std::setprecision(3)
-    << "  " << rate << " steps/s  ETA " << (final ? "done" : duration_text(eta));
+  o << "[grains] " << std::left << std::setw(9) << phase << std::right << " strain " << std::fixed
+    << std::setprecision(3) << strain << "/" << end << std::defaultfloat << std::setprecision(3) << "  " << rate
+    << " steps/s  ETA " << (final ? "0s" : duration_text(eta));
   if (samples_.size() >= 8) {
     const SeriesSet s = measured_series(samples_);
-    const BlockEstimate xy = block_average(s.get("sigma_xy"));
-    const BlockEstimate mu = ratio_block_average(s.get("sigma_xy"), s.get("sigma_yy"));
-    o << "  Sxy " << xy.mean << " +- " << xy.stderr_ << "  mu " << mu.mean << " +- " << mu.stderr_;
+    for (const std::string& q : progress_quantities(scene_)) {
+      const BlockEstimate e = estimate(s, q);
+      o << "  " << q << " " << e.mean << " +- " << e.stderr_;
+    }
   }
   std::cerr << o.str() << std::endl;
 }
 
+void Runner::write_checkpoint() {
+  if (opt_.out_dir.empty()) return;
+  if (timeseries_) timeseries_->flush();
+  State st = st_;
+  st.cpu_used = cpu_now();
+  st.wall_used = wall_now();
+  st.timeseries_bytes = timeseries_ ? static_cast<std::uint64_t>(timeseries_->tellp()) : 0;
+  BinaryWriter w;
+  w.put(st);
+  w.put_vector(samples_);
+  sim_.save_state(w);
+  grains::write_checkpoint(checkpoint_path(opt_.out_dir), {kGitVersion, canonical_scene()}, w.bytes());
+  last_checkpoint_ = wall_seconds();
+}
+
 nlohmann::json Runner::summary() const {
   nlohmann::json out = steady_state_json(samples_, scene_.run.sample_every_strain);
-  const double wall = wall_seconds() - wall_start_;
-  const double cpu = cpu_seconds() - cpu_start_;
+  out["outcome"] = outcome_name(outcome_);
+  out["protocol"] = scene_.protocol.name;
+  if (nlohmann::json r = sim_.protocol().report(); !r.is_null()) out["set_point"] = r;
+  out["measure_start_strain"] = st_.measure_start;
+  out["measured_strain"] = samples_.empty() ? 0.0 : samples_.back().strain - st_.measure_start;
   out["n_particles"] = scene_.particles.count;
   out["steps"] = sim_.step_count();
   out["samples"] = samples_.size();
   out["strain"] = sim_.strain();
+  const double wall = wall_now(), cpu = cpu_now();
   out["wall_seconds"] = wall;
   out["cpu_seconds"] = cpu;
-  out["prepare_wall_seconds"] = wall_prepare_;
-  const double run_wall = wall - wall_prepare_;
-  out["steps_per_second"] = sim_.step_count() / std::max(1e-9, run_wall);
+  out["prepare_wall_seconds"] = st_.prepare_wall;
+  out["steps_per_second"] = sim_.step_count() / std::max(1e-9, wall - st_.prepare_wall);
   out["neighbor_builds"] = sim_.neighbors().builds();
   out["threads"] = sim_.threads();
+  out["resumes"] = st_.resumes;
   out["box"] = {sim_.box().lx, sim_.box().ly, sim_.box().lz};
   out["code_version"] = std::string(kGitVersion);
   out["scene"] = scene_.json;
@@ -122,46 +232,87 @@ nlohmann::json Runner::summary() const {
 }
 
 nlohmann::json Runner::run() {
-  wall_start_ = wall_seconds();
-  cpu_start_ = cpu_seconds();
-  last_progress_ = wall_start_;
+  session_wall_start_ = wall_seconds();
+  session_cpu_start_ = cpu_seconds();
   const TimeStepLimits lim = contact_time_step_limits(scene_);
   if (scene_.run.dt > lim.recommended && opt_.progress)
     std::cerr << "[grains] warning: dt = " << scene_.run.dt << " is above the recommended " << lim.recommended
               << " (contact time / 50) for the stiffest contact; results may depend on dt\n";
-  if (opt_.progress) std::cerr << "[grains] preparing " << scene_.particles.count << " particles at phi "
-                               << scene_.protocol.phi << "\n";
+  if (!opt_.out_dir.empty()) {
+    std::filesystem::create_directories(opt_.out_dir);
+    write_file_atomically(opt_.out_dir + "/scene.json", scene_.json.dump(2) + "\n");
+    std::filesystem::remove(opt_.out_dir + "/summary.json");
+    std::filesystem::remove(checkpoint_path(opt_.out_dir));
+  }
+  if (opt_.progress)
+    std::cerr << "[grains] preparing " << scene_.particles.count << " particles at phi " << scene_.protocol.phi << "\n";
   sim_.prepare();
-  wall_prepare_ = wall_seconds() - wall_start_;
-  steps_at_start_ = sim_.step_count();
-  last_progress_ = wall_seconds();
-  open_timeseries();
+  st_ = State{};
+  st_.phase = sim_.protocol().in_startup() ? static_cast<int>(Phase::Startup) : static_cast<int>(Phase::Transient);
+  st_.measure_start = scene_.run.transient_strain;
+  st_.prepare_wall = wall_seconds() - session_wall_start_;
+  open_timeseries(false);
+  return loop();
+}
 
-  const double end = scene_.run.transient_strain + scene_.run.measure_strain;
+nlohmann::json Runner::resume() {
+  session_wall_start_ = wall_seconds();
+  session_cpu_start_ = cpu_seconds();
+  const std::string payload = read_checkpoint(checkpoint_path(opt_.out_dir), {kGitVersion, canonical_scene()});
+  BinaryReader r(payload.data(), payload.size());
+  st_ = r.get<State>();
+  r.get_vector(samples_);
+  sim_.load_state(r);
+  if (!r.at_end()) throw CheckpointError("trailing data in " + checkpoint_path(opt_.out_dir));
+  ++st_.resumes;
+  st_.steps_at_session_start = sim_.step_count();
+  open_timeseries(true);
+  if (opt_.progress)
+    std::cerr << "[grains] resumed at step " << sim_.step_count() << ", strain " << sim_.strain() << "\n";
+  return loop();
+}
+
+nlohmann::json Runner::loop() {
+  st_.steps_at_session_start = sim_.step_count();
+  last_progress_ = last_checkpoint_ = wall_seconds();
   const double ds = scene_.run.sample_every_strain;
-  const long last_sample = static_cast<long>(std::llround(end / ds));
-  while (next_sample_ <= last_sample) {
-    // Sample when the strain reaches k * ds; the stress is accumulated in that step only.
-    const double target = next_sample_ * ds;
-    const double dstrain = sim_.box().shear_rate * scene_.run.dt;
-    const bool sample_now = sim_.strain() + 1.5 * dstrain >= target;  // the step nearest to target
-    sim_.step(sample_now);
-    if (sample_now) {
-      take_sample();
-      ++next_sample_;
+  long steps_this_session = 0;
+  try {
+    while (true) {
+      if (const int sig = stop_signal(); sig != 0 || steps_this_session == stop_after_steps_) {
+        write_checkpoint();
+        throw Interrupted(sig, "stopped at step " + std::to_string(sim_.step_count()) + " (strain " +
+                                   std::to_string(sim_.strain()) + "), checkpoint written");
+      }
+      // Sample at the step nearest to strain k * ds; only that step accumulates the stress.
+      const double dstrain = sim_.box().shear_rate * scene_.run.dt;
+      const bool sample_now = dstrain > 0 && sim_.strain() + 1.5 * dstrain >= st_.next_sample * ds;
+      sim_.step(sample_now);
+      ++steps_this_session;
+      if (sample_now) {
+        take_sample();
+        ++st_.next_sample;
+      }
+      update_phase();
+      if ((sample_now || sim_.protocol().arrested()) && finished()) break;
+      if ((steps_this_session & 255) == 0) {
+        progress(false);
+        if (opt_.checkpoint_minutes > 0 && wall_seconds() - last_checkpoint_ >= 60 * opt_.checkpoint_minutes)
+          write_checkpoint();
+      }
     }
-    progress(false);
+  } catch (const InstabilityError& e) {
+    // Keep what was recorded: the time series so far and the last checkpoint stay on disk.
+    if (timeseries_) timeseries_->flush();
+    if (!opt_.out_dir.empty()) write_file_atomically(opt_.out_dir + "/failure.txt", std::string(e.what()) + "\n");
+    throw;
   }
   progress(true);
   nlohmann::json s = summary();
   if (timeseries_) timeseries_->flush();
   if (!opt_.out_dir.empty()) {
-    const std::string tmp = opt_.out_dir + "/summary.json.tmp";
-    {
-      std::ofstream o(tmp);
-      o << s.dump(2) << "\n";
-    }
-    std::filesystem::rename(tmp, opt_.out_dir + "/summary.json");
+    write_file_atomically(opt_.out_dir + "/summary.json", s.dump(2) + "\n");
+    std::filesystem::remove(checkpoint_path(opt_.out_dir));
   }
   return s;
 }

@@ -1,6 +1,9 @@
 #include "run/summary.hpp"
 
+#include <cmath>
 #include <stdexcept>
+
+#include "stats/trend.hpp"
 
 namespace grains {
 
@@ -35,7 +38,19 @@ SeriesSet measured_series(const std::vector<Sample>& samples) {
   add("kinetic_energy", [](const Sample& x) { return x.energy.translational; });
   add("rotational_energy", [](const Sample& x) { return x.energy.rotational; });
   add("shear_rate", [](const Sample& x) { return x.shear_rate; });
+  add("ly", [](const Sample& x) { return x.ly; });
   return s;
+}
+
+BlockEstimate estimate(const SeriesSet& s, const std::string& name) {
+  if (name == "mu") return ratio_block_average(s.get("sigma_xy"), s.get("sigma_yy"));
+  if (name == "total_mu") return ratio_block_average(s.get("total_sigma_xy"), s.get("total_sigma_yy"));
+  if (name == "inertial_number") return inertial_number_block_average(s.get("shear_rate"), s.get("sigma_yy"));
+  return block_average(s.get(name));
+}
+
+BlockEstimate estimate(const std::vector<Sample>& samples, const std::string& name) {
+  return estimate(measured_series(samples), name);
 }
 
 nlohmann::json estimate_json(const BlockEstimate& e, double sample_strain) {
@@ -49,10 +64,54 @@ nlohmann::json estimate_json(const BlockEstimate& e, double sample_strain) {
 nlohmann::json steady_state_json(const std::vector<Sample>& measured, double sample_strain) {
   const SeriesSet s = measured_series(measured);
   nlohmann::json out = nlohmann::json::object();
-  for (std::size_t k = 0; k < s.names.size(); ++k)
-    out[s.names[k]] = estimate_json(block_average(s.values[k]), sample_strain);
-  out["mu"] = estimate_json(ratio_block_average(s.get("sigma_xy"), s.get("sigma_yy")), sample_strain);
-  out["total_mu"] = estimate_json(ratio_block_average(s.get("total_sigma_xy"), s.get("total_sigma_yy")), sample_strain);
+  nlohmann::json drifting = nlohmann::json::array();
+  std::vector<std::string> names = s.names;
+  names.insert(names.end(), {"mu", "total_mu", "inertial_number"});
+  for (const std::string& name : names) {
+    const BlockEstimate e = estimate(s, name);
+    nlohmann::json j = estimate_json(e, sample_strain);
+    // Drift test on the series itself (for the derived ones, on their linearised series).
+    std::vector<double> series;
+    if (name == "mu" || name == "total_mu" || name == "inertial_number") {
+      const bool total = name == "total_mu";
+      const auto& a = name == "inertial_number" ? s.get("shear_rate") : s.get(total ? "total_sigma_xy" : "sigma_xy");
+      const auto& b = s.get(total ? "total_sigma_yy" : "sigma_yy");
+      for (std::size_t k = 0; k < a.size(); ++k)
+        series.push_back(name == "inertial_number" ? a[k] / std::sqrt(std::max(1e-300, b[k])) : a[k] / b[k]);
+    } else {
+      series = s.get(name);
+    }
+    const Trend t = trend_test(series, e);
+    j["trend"] = {{"change_over_window", t.change}, {"t_statistic", t.t}, {"drifting", t.drifting}};
+    if (t.drifting) drifting.push_back(name);
+    out[name] = j;
+  }
+  out["drifting"] = drifting;
+
+  // Error against run time: the estimate over growing prefixes of the measured window.
+  nlohmann::json cost = nlohmann::json::object();
+  const std::size_t n = measured.size();
+  if (n >= 16) {
+    const double cpu0 = measured.front().cpu_seconds, strain0 = measured.front().strain - sample_strain;
+    for (const char* name : {"sigma_xy", "sigma_yy", "mu", "phi", "z", "shear_rate", "inertial_number"}) {
+      nlohmann::json rows = nlohmann::json::array();
+      std::size_t previous = 0;
+      for (std::size_t m : {n / 16, n / 8, n / 4, n / 2, n}) {
+        if (m < 8 || m == previous) continue;
+        previous = m;
+        const std::vector<Sample> prefix(measured.begin(), measured.begin() + m);
+        const BlockEstimate e = estimate(prefix, name);
+        const Sample& last = prefix.back();
+        rows.push_back({{"measured_strain", last.strain - strain0},
+                        {"cpu_seconds", last.cpu_seconds - cpu0},
+                        {"mean", e.mean},
+                        {"stderr", e.stderr_},
+                        {"relative_error", e.mean != 0 ? std::fabs(e.stderr_ / e.mean) : 0.0}});
+      }
+      cost[name] = rows;
+    }
+  }
+  out["error_vs_cost"] = cost;
   return out;
 }
 

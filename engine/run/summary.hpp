@@ -1,6 +1,7 @@
 #pragma once
-// Steady-state statistics of a run's samples: block-averaged means and errors for every
-// quantity, as written to summary.json.
+// Steady-state statistics of a run's samples, as written to summary.json: block-averaged
+// mean, standard error, effective samples and correlation strain for every quantity, a drift
+// test, and how the error fell with measured strain and CPU seconds.
 #include <string>
 #include <vector>
 
@@ -19,10 +20,14 @@ struct SeriesSet {
 };
 SeriesSet measured_series(const std::vector<Sample>& samples);
 
+// Any reported quantity, including the derived mu = <Sxy>/<Syy> and I = <gdot>/sqrt(<Syy>).
+BlockEstimate estimate(const SeriesSet& s, const std::string& name);
+BlockEstimate estimate(const std::vector<Sample>& samples, const std::string& name);
+
 // {"mean", "stderr", "effective_samples", "correlation_strain", "converged"}
 nlohmann::json estimate_json(const BlockEstimate& e, double sample_strain);
 
-// All steady-state quantities over the samples (measured window only).
+// All steady-state quantities over the measured samples.
 nlohmann::json steady_state_json(const std::vector<Sample>& measured, double sample_strain);
 
 }  // namespace grains

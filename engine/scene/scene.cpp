@@ -108,10 +108,28 @@ Scene load_scene(const nlohmann::json& input) {
 
   const auto& jpr = doc["protocol"];
   const std::string type = jpr["type"].get<std::string>();
+  s.protocol.name = type;
   if (type == "fixed_volume") {
     s.protocol.type = ProtocolType::FixedVolume;
     s.protocol.phi = jpr["phi"].get<double>();
     s.protocol.shear_rate = jpr["shear_rate"].get<double>();
+  } else if (type == "fixed_normal_stress") {
+    s.protocol.type = ProtocolType::FixedNormalStress;
+    s.protocol.phi = jpr["start_phi"].get<double>();
+    s.protocol.shear_rate = jpr["shear_rate"].get<double>();
+    s.protocol.sigma_yy = jpr["sigma_yy"].get<double>();
+    s.protocol.gain = jpr["gain"].get<double>();
+    s.protocol.startup_gain = jpr["startup_gain"].get<double>();
+    s.protocol.startup_tolerance = jpr["startup_tolerance"].get<double>();
+    s.protocol.startup_max_strain = jpr["startup_max_strain"].get<double>();
+  } else if (type == "fixed_shear_stress") {
+    s.protocol.type = ProtocolType::FixedShearStress;
+    s.protocol.phi = jpr["phi"].get<double>();
+    s.protocol.shear_rate = jpr["initial_shear_rate"].get<double>();
+    s.protocol.sigma_xy = jpr["sigma_xy"].get<double>();
+    s.protocol.gain = jpr["gain"].get<double>();
+    s.protocol.arrest_fraction = jpr["arrest_fraction"].get<double>();
+    s.protocol.arrest_window_strain = jpr["arrest_window_strain"].get<double>();
   }
 
   const auto& jr = doc["run"];
@@ -121,6 +139,26 @@ Scene load_scene(const nlohmann::json& input) {
   s.run.sample_every_strain = jr["sample_every_strain"].get<double>();
   s.run.skin = jr["skin"].get<double>();
   s.run.progress_every_seconds = jr["progress_every_seconds"].get<double>();
+  if (jr.contains("target_relative_error")) {
+    s.run.target_relative_error = jr["target_relative_error"].get<double>();
+    if (jr.contains("target_quantities")) {
+      s.run.target_quantities = jr["target_quantities"].get<std::vector<std::string>>();
+    } else if (s.protocol.type == ProtocolType::FixedNormalStress) {
+      s.run.target_quantities = {"mu", "phi"};
+    } else if (s.protocol.type == ProtocolType::FixedShearStress) {
+      s.run.target_quantities = {"shear_rate", "sigma_yy"};
+    } else {
+      s.run.target_quantities = {"sigma_xy", "sigma_yy"};
+    }
+    s.run.max_strain = jr.contains("max_strain") ? jr["max_strain"].get<double>()
+                                                 : s.run.transient_strain + 10 * s.run.measure_strain;
+    check(s.run.max_strain >= s.run.transient_strain + s.run.measure_strain, "scene.run.max_strain",
+          "got " + fmt(s.run.max_strain) + "; allowed: >= transient_strain + measure_strain = " +
+              fmt(s.run.transient_strain + s.run.measure_strain));
+  } else {
+    check(!jr.contains("target_quantities") && !jr.contains("max_strain"), "scene.run",
+          "target_quantities and max_strain need target_relative_error; allowed: set target_relative_error too");
+  }
   s.threads = doc["threads"].get<int>();
 
   // Checks the schema cannot express.
@@ -132,14 +170,13 @@ Scene load_scene(const nlohmann::json& input) {
         "sums to " + fmt(fsum) + "; allowed: fractions that sum to 1");
   check(s.particles.initial_phi < s.protocol.phi || s.particles.grow_steps == 0, "scene.particles.preparation.initial_phi",
         "got " + fmt(s.particles.initial_phi) + "; allowed: below the target phi " + fmt(s.protocol.phi));
-  if (s.protocol.shear_rate > 0) {
-    const double steps_per_sample = s.run.sample_every_strain / (s.protocol.shear_rate * s.run.dt);
-    check(steps_per_sample >= 1, "scene.run.sample_every_strain",
-          "got " + fmt(s.run.sample_every_strain) + ", less than one time step of strain (" +
-              fmt(s.protocol.shear_rate * s.run.dt) + "); allowed: >= shear_rate * dt");
-  } else {
-    check(false, "scene.protocol.shear_rate", "got 0; allowed: > 0 for a sheared run (strain windows need shear)");
-  }
+  const std::string rate_field = s.protocol.type == ProtocolType::FixedShearStress ? "initial_shear_rate" : "shear_rate";
+  check(s.protocol.shear_rate > 0, "scene.protocol." + rate_field,
+        "got 0; allowed: > 0 for a sheared run (strain windows need shear)");
+  const double steps_per_sample = s.run.sample_every_strain / (s.protocol.shear_rate * s.run.dt);
+  check(steps_per_sample >= 1, "scene.run.sample_every_strain",
+        "got " + fmt(s.run.sample_every_strain) + ", less than one time step of strain (" +
+            fmt(s.protocol.shear_rate * s.run.dt) + "); allowed: >= " + rate_field + " * dt");
 
   const auto L = s.box_lengths();
   const double need = 2.0 * (2.0 * s.max_radius() + s.run.skin);

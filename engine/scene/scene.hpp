@@ -13,7 +13,7 @@
 
 namespace grains {
 
-enum class ProtocolType { FixedVolume };
+enum class ProtocolType { FixedVolume, FixedNormalStress, FixedShearStress };
 
 struct Scene {
   struct Particles {
@@ -36,8 +36,14 @@ struct Scene {
 
   struct Protocol {
     ProtocolType type = ProtocolType::FixedVolume;
-    double phi = 0;          // fixed_volume: the volume fraction
-    double shear_rate = 0;   // imposed shear rate (1/tau_I)
+    std::string name = "fixed_volume";
+    double phi = 0;          // volume fraction (fixed_normal_stress: of the starting packing)
+    double shear_rate = 0;   // imposed rate (fixed_shear_stress: the initial rate), 1/tau_I
+    double sigma_yy = 0;     // fixed_normal_stress set point
+    double sigma_xy = 0;     // fixed_shear_stress set point
+    double gain = 0;
+    double startup_gain = 0, startup_tolerance = 0, startup_max_strain = 0;
+    double arrest_fraction = 0, arrest_window_strain = 0;
   } protocol;
 
   struct Run {
@@ -45,6 +51,9 @@ struct Scene {
     double transient_strain = 1, measure_strain = 4, sample_every_strain = 0.01;
     double skin = 0.3;
     double progress_every_seconds = 10;
+    double target_relative_error = 0;          // 0: none
+    std::vector<std::string> target_quantities;
+    double max_strain = 0;                     // with a target error
   } run;
 
   int threads = 1;

@@ -78,4 +78,22 @@ BlockEstimate ratio_block_average(const std::vector<double>& a, const std::vecto
   return e;
 }
 
+BlockEstimate inertial_number_block_average(const std::vector<double>& g, const std::vector<double>& syy) {
+  const std::size_t n = std::min(g.size(), syy.size());
+  double mg = 0, ms = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    mg += g[k];
+    ms += syy[k];
+  }
+  if (n == 0 || ms <= 0) return BlockEstimate{};
+  mg /= n;
+  ms /= n;
+  const double rs = std::sqrt(ms), value = mg / rs;
+  std::vector<double> lin(n);
+  for (std::size_t k = 0; k < n; ++k) lin[k] = (g[k] - mg) / rs - 0.5 * value * (syy[k] - ms) / ms;
+  BlockEstimate e = block_average(lin);
+  e.mean = value;
+  return e;
+}
+
 }  // namespace grains

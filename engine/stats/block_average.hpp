@@ -30,4 +30,7 @@ BlockEstimate block_average(const std::vector<double>& x);
 // correlation between a and b.
 BlockEstimate ratio_block_average(const std::vector<double>& a, const std::vector<double>& b);
 
+// Inertial number I = <gdot> / sqrt(<Sigma_yy>) the same way (delta method).
+BlockEstimate inertial_number_block_average(const std::vector<double>& shear_rate, const std::vector<double>& syy);
+
 }  // namespace grains

@@ -91,3 +91,31 @@ inline Scene packed_scene(int n, double phi, double shear_rate, std::uint64_t se
 }
 
 }  // namespace grains::testing
+
+namespace grains::testing {
+
+inline Scene normal_stress_scene(int n, double sigma_yy, double shear_rate, double start_phi, std::uint64_t seed = 3) {
+  Scene s = packed_scene(n, start_phi, shear_rate, seed);
+  s.protocol.type = ProtocolType::FixedNormalStress;
+  s.protocol.name = "fixed_normal_stress";
+  s.protocol.sigma_yy = sigma_yy;
+  s.protocol.gain = 0.1;
+  s.protocol.startup_gain = 10.0;
+  s.protocol.startup_tolerance = 0.02;
+  s.protocol.startup_max_strain = 2.0;
+  return s;
+}
+
+inline Scene shear_stress_scene(int n, double phi, double sigma_xy, double initial_rate, double gain,
+                                std::uint64_t seed = 3) {
+  Scene s = packed_scene(n, phi, initial_rate, seed);
+  s.protocol.type = ProtocolType::FixedShearStress;
+  s.protocol.name = "fixed_shear_stress";
+  s.protocol.sigma_xy = sigma_xy;
+  s.protocol.gain = gain;
+  s.protocol.arrest_fraction = 0.01;
+  s.protocol.arrest_window_strain = 0.2;
+  return s;
+}
+
+}  // namespace grains::testing
