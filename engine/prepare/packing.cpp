@@ -88,6 +88,24 @@ PackingReport generate_packing(const Scene& scene, ParticleState& p, LeesEdwards
     ++report.steps;
   }
   set_scale(1.0);
+  // A short preparation can leave deep overlaps from the growth: relax further (frictionless,
+  // damped) until the deepest is below kMaxPreparedOverlap of the smaller radius, or give up
+  // after kExtraRelaxChunks chunks (dense jammed states keep overlaps of order phi - phi_J).
+  constexpr double kMaxPreparedOverlap = 0.2;
+  constexpr int kExtraRelaxChunks = 50;
+  for (int chunk = 0; chunk < kExtraRelaxChunks && stats.max_overlap_ratio > kMaxPreparedOverlap; ++chunk) {
+    for (int s = 0; s < 1000; ++s) {
+      kick(p, 0.5 * dt, threads);
+      const DriftResult dr = drift(p, box, dt, threads);
+      if (list.needs_rebuild(dr.max_displacement, box)) list.build(p, box, threads);
+      forces.compute(p, box, list, law, dt, threads, false, stats);
+      kick(p, 0.5 * dt, threads);
+      for (Body& b : p.body) {
+        b.vx *= 0.99; b.vy *= 0.99; b.vz *= 0.99;
+      }
+      ++report.steps;
+    }
+  }
   report.max_overlap_ratio = stats.max_overlap_ratio;
   report.kinetic_energy = kinetic_energy(p, box).translational;
   // Friction starts from an unloaded spring: the frictionless history has no meaning.

@@ -1,0 +1,185 @@
+// Checkpoint and restart: N steps + checkpoint + N steps equals 2N steps bit for bit; an
+// interrupted run resumed gives the summary of one never stopped; bad checkpoints refused.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+
+#include "core/error.hpp"
+#include "io/checkpoint.hpp"
+#include "run/runner.hpp"
+#include "scene/scene.hpp"
+#include "scene/schema_validator.hpp"
+#include "support/systems.hpp"
+#include "version.hpp"
+
+using namespace grains;
+using namespace grains::testing;
+
+namespace {
+bool same_bits(const Simulation& a, const Simulation& b) {
+  const ParticleState &p = a.particles(), &q = b.particles();
+  if (p.size() != q.size()) return false;
+  if (std::memcmp(p.body.data(), q.body.data(), p.size() * sizeof(Body)) != 0) return false;
+  if (std::memcmp(p.force.data(), q.force.data(), p.size() * sizeof(Vec3)) != 0) return false;
+  if (std::memcmp(p.torque.data(), q.torque.data(), p.size() * sizeof(Vec3)) != 0) return false;
+  if (a.box().ly != b.box().ly || a.box().offset != b.box().offset || a.box().shear_rate != b.box().shear_rate) return false;
+  return a.step_count() == b.step_count() && a.strain() == b.strain();
+}
+
+void check_restart_is_bit_exact(const Scene& s, int n) {
+  Simulation straight(s), first(s);
+  straight.prepare();
+  first.prepare();
+  for (int k = 0; k < 2 * n; ++k) straight.step(k % 97 == 0);
+  for (int k = 0; k < n; ++k) first.step(k % 97 == 0);
+  BinaryWriter w;
+  first.save_state(w);
+  Simulation second(s);
+  BinaryReader r(w.bytes().data(), w.bytes().size());
+  second.load_state(r);
+  EXPECT_TRUE(r.at_end());
+  for (int k = n; k < 2 * n; ++k) second.step(k % 97 == 0);
+  EXPECT_TRUE(same_bits(straight, second)) << s.protocol.name;
+}
+
+nlohmann::json results_only(nlohmann::json s) {
+  for (const char* k : {"wall_seconds", "cpu_seconds", "prepare_wall_seconds", "steps_per_second", "resumes",
+                        "error_vs_cost", "threads"})
+    s.erase(k);
+  return s;
+}
+}  // namespace
+
+TEST(Checkpoint, RestartIsBitForBitForEveryProtocol) {
+  check_restart_is_bit_exact(packed_scene(300, 0.6, 1e-2), 1500);
+  Scene fns = normal_stress_scene(300, 1e-3, 1e-2, 0.58);
+  check_restart_is_bit_exact(fns, 1500);
+  check_restart_is_bit_exact(shear_stress_scene(300, 0.58, 2e-4, 1e-2, 0.05), 1500);
+}
+
+TEST(Checkpoint, InterruptedRunResumesToTheSameSummary) {
+  const std::string dir = ::testing::TempDir() + "/grains_ckpt_runner";
+  std::filesystem::remove_all(dir);
+  Scene s = normal_stress_scene(200, 1e-3, 1e-2, 0.57);
+  s.run.transient_strain = 0.1;
+  s.run.measure_strain = 0.3;
+  s.json = {{"test", "interrupted"}};  // identifies the scene in the checkpoint header
+  const nlohmann::json straight = Runner(s, RunOptions{"", 1, false, 0}).run();
+  {
+    Runner r(s, RunOptions{dir, 1, false, 0});
+    r.stop_after_steps(12345);
+    EXPECT_THROW(r.run(), Interrupted);
+  }
+  ASSERT_TRUE(std::filesystem::exists(Runner::checkpoint_path(dir)));
+  {  // a second interruption, from the resumed run
+    Runner r(s, RunOptions{dir, 1, false, 0});
+    r.stop_after_steps(9000);
+    EXPECT_THROW(r.resume(), Interrupted);
+  }
+  Runner r(s, RunOptions{dir, 1, false, 0});
+  const nlohmann::json resumed = r.resume();
+  EXPECT_EQ(resumed["resumes"], 2);
+  nlohmann::json a = results_only(straight), b = results_only(resumed);
+  EXPECT_EQ(a.dump(), b.dump());
+  // The time series was cut back to the checkpoint and continued: one row per sample.
+  std::ifstream ts(dir + "/timeseries.csv");
+  const long lines = std::count(std::istreambuf_iterator<char>(ts), {}, '\n');
+  EXPECT_EQ(lines, 1 + static_cast<long>(std::llround(straight["strain"].get<double>() / s.run.sample_every_strain)));
+  EXPECT_FALSE(std::filesystem::exists(Runner::checkpoint_path(dir)));  // removed when done
+}
+
+TEST(Checkpoint, OtherVersionOtherSceneTruncatedOrCorruptedIsRefused) {
+  const std::string path = ::testing::TempDir() + "/grains_refuse.bin";
+  write_checkpoint(path, {"v1", "{\"a\":1}"}, std::string(1000, 'x'));
+  EXPECT_EQ(read_checkpoint(path, {"v1", "{\"a\":1}"}), std::string(1000, 'x'));
+  auto refused = [&](const CheckpointHeader& h, const std::string& words) {
+    try {
+      read_checkpoint(path, h);
+      ADD_FAILURE() << "accepted";
+    } catch (const CheckpointError& e) {
+      EXPECT_NE(std::string(e.what()).find(words), std::string::npos) << e.what();
+    }
+  };
+  refused({"v2", "{\"a\":1}"}, "written by grains v1");
+  refused({"v1", "{\"a\":2}"}, "different scene");
+  std::string bytes;
+  {
+    std::ifstream in(path, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  std::ofstream(path, std::ios::binary | std::ios::trunc) << bytes.substr(0, bytes.size() / 2);
+  refused({"v1", "{\"a\":1}"}, "corrupted or truncated");
+  std::string flipped = bytes;
+  flipped[bytes.size() / 2] ^= 0x40;
+  std::ofstream(path, std::ios::binary | std::ios::trunc) << flipped;
+  refused({"v1", "{\"a\":1}"}, "checksum");
+  std::ofstream(path, std::ios::binary | std::ios::trunc) << "not a checkpoint at all";
+  refused({"v1", "{\"a\":1}"}, "not a grains checkpoint");
+}
+
+namespace {
+std::string small_scene_file(const std::string& dir) {
+  std::filesystem::create_directories(dir);
+  const std::string path = dir + "/scene.in.json";
+  std::ofstream(path) << R"({
+    "particles": {"count": 200, "radii": [1.0, 1.4], "number_fractions": [0.5, 0.5], "seed": 11,
+                  "preparation": {"grow_steps": 2000, "relax_steps": 500}},
+    "contact": {"stiffness": 1.0, "friction": 0.5, "restitution": 0.5},
+    "protocol": {"type": "fixed_volume", "phi": 0.6, "shear_rate": 0.005},
+    "run": {"dt": 0.01, "transient_strain": 0.2, "measure_strain": 3.0, "sample_every_strain": 0.01,
+            "progress_every_seconds": 0}})";
+  return path;
+}
+
+// Runs grains; with stop_file, sends SIGTERM once that progress file reports the measured
+// window under way (so the test does not depend on the machine's speed).
+int run_exe(const std::vector<std::string>& args, const std::string& stop_file = "") {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    std::vector<char*> argv;
+    argv.push_back(const_cast<char*>(GRAINS_EXE));
+    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    if (!freopen("/dev/null", "w", stdout) || !freopen("/dev/null", "w", stderr)) _exit(126);
+    execv(GRAINS_EXE, argv.data());
+    _exit(127);
+  }
+  int status = 0;
+  if (!stop_file.empty()) {
+    while (waitpid(pid, &status, WNOHANG) == 0) {
+      std::ifstream in(stop_file);
+      std::string text((std::istreambuf_iterator<char>(in)), {});
+      if (text.find("\"measure\"") != std::string::npos && text.find("\"strain\":0.") == std::string::npos) {
+        kill(pid, SIGTERM);  // past strain 1.0, inside the measured window
+        break;
+      }
+      usleep(2000);
+    }
+  }
+  waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+}  // namespace
+
+TEST(Checkpoint, SigtermThenResumeGivesTheSameSummaryAsAnUninterruptedRun) {
+  const std::string base = ::testing::TempDir() + "/grains_sigterm";
+  std::filesystem::remove_all(base);
+  const std::string scene = small_scene_file(base);
+  ASSERT_EQ(run_exe({"run", scene, "--out", base + "/straight", "-q", "--threads", "1"}), 0);
+  const std::string progress = base + "/progress.json";
+  const int rc = run_exe({"run", scene, "--out", base + "/stopped", "-q", "--threads", "1", "--progress-file", progress},
+                         progress);
+  ASSERT_EQ(rc, 128 + SIGTERM);
+  ASSERT_TRUE(std::filesystem::exists(base + "/stopped/checkpoint.bin"));
+  ASSERT_EQ(run_exe({"run", "--resume", base + "/stopped", "-q", "--threads", "1"}), 0);
+  const auto a = results_only(read_json_file(base + "/straight/summary.json", "summary"));
+  const auto b = results_only(read_json_file(base + "/stopped/summary.json", "summary"));
+  EXPECT_EQ(a.dump(), b.dump());
+  // Resuming a finished run does nothing and succeeds.
+  EXPECT_EQ(run_exe({"run", "--resume", base + "/stopped", "-q"}), 0);
+}
