@@ -1,11 +1,210 @@
 // grains campaign / grains query: the campaign manager's commands (campaign/).
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <memory>
+
 #include "app/commands.hpp"
+#include "campaign/campaign_spec.hpp"
+#include "campaign/query.hpp"
+#include "campaign/scheduler.hpp"
+#include "campaign/status.hpp"
+#include "campaign/store.hpp"
+#include "campaign/text_table.hpp"
+#include "core/error.hpp"
 
 namespace grains::cli {
 
+namespace {
+
+using namespace grains::campaign;
+
+struct CampaignArgs {
+  std::string path, db;
+  int jobs = 0, threads = 0, max_attempts = 0;
+  bool quiet = false;
+  std::string format = "table";
+  bool ids_only = false;
+};
+
+struct QueryArgs {
+  std::string db, campaign;
+  std::vector<std::string> where, columns;
+  bool ensemble = false;
+  std::string format = "table";
+};
+
+bool is_sqlite_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  char header[16] = {};
+  in.read(header, sizeof header);
+  return in.gcount() == 16 && std::string(header, 15) == "SQLite format 3";
+}
+
+std::string existing_store(const std::string& path, const std::string& hint) {
+  if (!std::filesystem::exists(path))
+    throw InputError("no campaign store at " + path + (hint.empty() ? "" : " yet (" + hint + ")"));
+  if (!is_sqlite_file(path)) throw InputError(path + " is not an SQLite database");
+  return path;
+}
+
+std::string duration_text(double s) {
+  const long t = static_cast<long>(s + 0.5);
+  if (t >= 3600) return std::to_string(t / 3600) + "h" + std::to_string((t % 3600) / 60) + "m";
+  if (t >= 60) return std::to_string(t / 60) + "m" + std::to_string(t % 60) + "s";
+  return std::to_string(t) + "s";
+}
+
+int campaign_run(const CampaignArgs& a) {
+  const CampaignSpec spec = load_campaign_file(a.path);
+  const std::vector<Job> jobs = expand(spec);
+  ResourceOverrides ov;
+  if (a.jobs > 0) ov.concurrent_jobs = a.jobs;
+  if (a.threads > 0) ov.threads_per_job = a.threads;
+  if (a.max_attempts > 0) ov.max_attempts = a.max_attempts;
+  SchedulerOptions options = scheduler_options(spec, ov, available_cores());
+  options.progress = !a.quiet;
+  const std::string db = a.db.empty() ? spec.database_path() : a.db;
+  Store store(db, Store::Access::Write);
+  const RegisterReport reg = store.register_campaign(spec, jobs);
+  if (!a.quiet)
+    std::cerr << "[campaign " << spec.name << "] " << reg.jobs << " jobs (" << spec.state_point_count()
+              << " state points x " << spec.seeds.size() << " seeds), " << reg.added << " new in the store\n";
+  Scheduler scheduler(store, spec, options);
+  const RunReport r = scheduler.run();
+  const std::int64_t done = r.counts.get(job_state::done), failed = r.counts.get(job_state::failed);
+  std::cout << "campaign " << spec.name << ": " << done << "/" << r.counts.total << " jobs done";
+  if (failed) std::cout << ", " << failed << " failed";
+  std::cout << " (" << r.started << " runs started in " << duration_text(r.wall_seconds) << ")\n";
+  if (r.stop_signal)
+    std::cout << "stopped by a signal: run the same command again to continue where it stopped\n";
+  else if (failed)
+    std::cout << "failures and their errors: grains campaign status " << a.path << "\n";
+  if (done > 0) std::cout << "results: grains query " << db << " --ensemble\n";
+  return r.exit_code();
+}
+
+int campaign_status(const CampaignArgs& a) {
+  std::optional<CampaignSpec> spec;
+  std::string db = a.path;
+  if (!is_sqlite_file(a.path)) {
+    spec = load_campaign_file(a.path);
+    db = a.db.empty() ? spec->database_path() : a.db;
+    existing_store(db, "grains campaign run " + a.path + " creates it");
+  }
+  Store store(db, Store::Access::Read);
+  if (spec && !store.campaign_spec(spec->name)) {
+    std::cout << "campaign " << spec->name << " is not in " << db << " yet (" << spec->job_count() << " jobs)\n";
+    return 0;
+  }
+  std::cout << status_report(store, spec);
+  return 0;
+}
+
+int campaign_expand(const CampaignArgs& a) {
+  const CampaignSpec spec = load_campaign_file(a.path);
+  const std::vector<Job> jobs = expand(spec);
+  if (a.ids_only) {
+    for (const Job& j : jobs) std::cout << j.id << "\n";
+    return 0;
+  }
+  const std::vector<const Axis*> axes = spec.axes();
+  if (a.format == "json") {
+    nlohmann::json out = nlohmann::json::array();
+    for (const Job& j : jobs) out.push_back({{"job_id", j.id}, {"state_point_id", j.state_point_id},
+                                             {"parameters", j.parameters}, {"seed", j.seed}, {"scene", j.scene}});
+    std::cout << out.dump(2) << "\n";
+    return 0;
+  }
+  std::vector<std::string> header = {"job_id"};
+  for (const Axis* ax : axes) header.push_back(ax->name);
+  header.push_back("seed");
+  std::vector<std::vector<std::string>> rows;
+  for (const Job& j : jobs) {
+    std::vector<std::string> r = {a.format == "csv" ? j.id : j.id.substr(0, 12)};
+    for (const Axis* ax : axes) r.push_back(j.parameters[ax->path].dump());
+    r.push_back(std::to_string(j.seed));
+    rows.push_back(std::move(r));
+  }
+  if (a.format == "csv") {
+    for (std::size_t k = 0; k < header.size(); ++k) std::cout << (k ? "," : "") << csv_field(header[k]);
+    std::cout << "\n";
+    for (const auto& r : rows) {
+      for (std::size_t k = 0; k < r.size(); ++k) std::cout << (k ? "," : "") << csv_field(r[k]);
+      std::cout << "\n";
+    }
+    return 0;
+  }
+  std::cout << "campaign " << spec.name << ": " << jobs.size() << " jobs (" << spec.state_point_count()
+            << " state points x " << spec.seeds.size() << " seeds), in run order; store " << spec.database_path() << "\n";
+  TextTable t;
+  t.header = header;
+  t.right_align.assign(header.size(), false);
+  t.rows = std::move(rows);
+  std::cout << t.render();
+  return 0;
+}
+
+int query(const QueryArgs& a) {
+  existing_store(a.db, "");
+  Store store(a.db, Store::Access::Read);
+  QueryOptions o;
+  o.where = a.where;
+  o.columns = a.columns;
+  o.ensemble = a.ensemble;
+  o.format = a.format;
+  if (!a.campaign.empty()) o.campaign = a.campaign;
+  std::cout << format_query(run_query(store, o), a.format);
+  return 0;
+}
+
+}  // namespace
+
 void add_campaign_commands(CLI::App& app, Action& action) {
-  (void)app;
-  (void)action;
+  auto args = std::make_shared<CampaignArgs>();
+  CLI::App* campaign = app.add_subcommand("campaign", "run, inspect and expand campaigns: grids of scenes x seeds (docs/campaign.md)");
+  campaign->require_subcommand(1);
+
+  CLI::App* run = campaign->add_subcommand(
+      "run", "run a campaign's unfinished jobs; running it again resumes (done jobs are skipped, interrupted ones continue)");
+  run->add_option("campaign", args->path, "campaign JSON file (schemas/campaign.schema.json)")->required();
+  run->add_option("--db", args->db, "SQLite store (default: the campaign's store.path or results/<name>.sqlite)");
+  run->add_option("--jobs,-j", args->jobs, "concurrent jobs (default: campaign resources, else cores / threads)")
+      ->check(CLI::Range(1, 1024));
+  run->add_option("--threads,-t", args->threads, "threads per job (default: campaign resources, else 1)")->check(CLI::Range(1, 1024));
+  run->add_option("--max-attempts", args->max_attempts, "a job that failed this many times is not started again (default 3)")
+      ->check(CLI::Range(1, 100));
+  run->add_flag("--quiet,-q", args->quiet, "no progress lines");
+  run->callback([&action, args] { action = [args] { return campaign_run(*args); }; });
+
+  CLI::App* status = campaign->add_subcommand("status", "job counts per state, running jobs and failures with their errors");
+  status->add_option("campaign_or_db", args->path, "campaign JSON file or its SQLite store")->required();
+  status->add_option("--db", args->db, "SQLite store of the campaign file (default: its store.path or results/<name>.sqlite)");
+  status->callback([&action, args] { action = [args] { return campaign_status(*args); }; });
+
+  CLI::App* expand_cmd = campaign->add_subcommand("expand", "list a campaign's jobs (ids, grid points, seeds) without running anything");
+  expand_cmd->add_option("campaign", args->path, "campaign JSON file")->required();
+  expand_cmd->add_option("--format", args->format, "table, csv or json (json includes each scene)")
+      ->check(CLI::IsMember({"table", "csv", "json"}));
+  expand_cmd->add_flag("--ids", args->ids_only, "only the job ids, one per line");
+  expand_cmd->callback([&action, args] { action = [args] { return campaign_expand(*args); }; });
+
+  auto q = std::make_shared<QueryArgs>();
+  CLI::App* query_cmd = app.add_subcommand(
+      "query",
+      "jobs or ensemble averages from a campaign store, e.g.\n"
+      "  grains query results/fig1.sqlite --where 'sigma_yy=1.6e-3' --columns shear_rate,I,mu,phi --ensemble");
+  query_cmd->add_option("db", q->db, "SQLite store of a campaign (results/<name>.sqlite)")->required();
+  query_cmd->add_option("--where,-w", q->where,
+                        "filter NAME OP VALUE, OP one of = != < <= > >= (repeat, or join with 'and'); names: axis names, "
+                        "seed, scene paths, results (mu, I, q.stderr, ...), job fields (state, job_id, ...)");
+  query_cmd->add_option("--columns,-c", q->columns, "comma-separated columns (default: axes, seed, state and the main results)")
+      ->delimiter(',');
+  query_cmd->add_flag("--ensemble,-e", q->ensemble,
+                      "one row per state point: mean over seeds, standard error across realisations, n");
+  query_cmd->add_option("--format,-f", q->format, "table, csv or json")->check(CLI::IsMember({"table", "csv", "json"}));
+  query_cmd->add_option("--campaign", q->campaign, "only this campaign's jobs (a store may hold several)");
+  query_cmd->callback([&action, q] { action = [q] { return query(*q); }; });
 }
 
 }  // namespace grains::cli

@@ -1,0 +1,87 @@
+#include "campaign/status.hpp"
+
+#include <sstream>
+
+#include "campaign/text_table.hpp"
+
+namespace grains::campaign {
+
+namespace {
+std::string point_text(const JobRow& row) {
+  std::string s;
+  if (row.parameters.is_object())
+    for (const auto& [path, v] : row.parameters.items()) {
+      const std::size_t dot = path.rfind('.');
+      s += (s.empty() ? "" : " ") + (dot == std::string::npos ? path : path.substr(dot + 1)) + "=" + v.dump();
+    }
+  return s + (s.empty() ? "" : " ") + "seed=" + std::to_string(row.seed);
+}
+
+std::string indent_lines(const std::string& text, const std::string& indent) {
+  std::string out = indent;
+  for (char c : text) {
+    out += c;
+    if (c == '\n') out += indent;
+  }
+  return out;
+}
+}  // namespace
+
+std::string status_report(Store& store, const std::optional<CampaignSpec>& spec, std::size_t max_listed) {
+  std::ostringstream o;
+  std::vector<std::optional<std::string>> scopes;
+  if (spec) scopes.emplace_back(spec->name);
+  else
+    for (const std::string& n : store.campaign_names()) scopes.emplace_back(n);
+  if (scopes.empty()) scopes.emplace_back(std::nullopt);
+
+  for (const auto& campaign : scopes) {
+    const StateCounts c = store.counts(campaign);
+    o << "campaign " << (campaign ? *campaign : std::string("(none registered)")) << " in " << store.path() << ": "
+      << c.total << " jobs\n";
+    TextTable t;
+    t.header = {"done", "running", "pending", "failed", "total"};
+    t.right_align.assign(5, true);
+    t.rows.push_back({std::to_string(c.get(job_state::done)), std::to_string(c.get(job_state::running)),
+                      std::to_string(c.get(job_state::pending)), std::to_string(c.get(job_state::failed)),
+                      std::to_string(c.total)});
+    o << t.render("  ");
+    if (spec && static_cast<std::int64_t>(spec->job_count()) != c.total)
+      o << "  the campaign file describes " << spec->job_count() << " jobs; the store lists " << c.total
+        << " for it (grains campaign run updates the list)\n";
+  }
+
+  // Running jobs and whether their campaign process is still there.
+  std::size_t listed = 0;
+  const std::vector<HeldJob> held = store.held_jobs();
+  if (!held.empty()) o << "running:\n";
+  for (const HeldJob& h : held) {
+    if (listed++ == max_listed) {
+      o << "  ... and " << held.size() - max_listed << " more\n";
+      break;
+    }
+    const std::optional<JobRow> row = store.job(h.id);
+    const Liveness lv = liveness(h.owner);
+    o << "  " << h.id.substr(0, 12) << "  " << (row ? point_text(*row) : "") << "  campaign process " << h.owner.pid
+      << " on " << h.owner.host
+      << (lv == Liveness::Alive  ? " (running)"
+          : lv == Liveness::Gone ? " (gone: the next campaign run recovers it)"
+                                 : "") << "\n";
+  }
+
+  for (const auto& campaign : scopes) {
+    const StateCounts c = store.counts(campaign);
+    const std::int64_t n_failed = c.get(job_state::failed);
+    if (n_failed == 0) continue;
+    o << "failed" << (campaign ? " (" + *campaign + ")" : "") << ": " << n_failed << " job" << (n_failed == 1 ? "" : "s");
+    if (n_failed > static_cast<std::int64_t>(max_listed)) o << ", the " << max_listed << " most recent";
+    o << "\n";
+    for (const JobRow& row : store.failures(campaign, max_listed)) {
+      o << "  " << row.id.substr(0, 12) << "  " << point_text(row) << "  attempts " << row.attempts << "\n";
+      if (row.error) o << indent_lines(*row.error, "      ") << "\n";
+    }
+  }
+  return o.str();
+}
+
+}  // namespace grains::campaign

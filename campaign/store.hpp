@@ -1,0 +1,126 @@
+#pragma once
+// The campaign store: one SQLite database, the single source of truth. Only the campaign
+// process writes it (WAL journal where the file system allows). "done" is a postcondition:
+// a job's state becomes done in the same transaction that stores its results, so the two
+// cannot disagree. The schema and views are documented in docs/campaign.md.
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "campaign/campaign_spec.hpp"
+#include "campaign/job_outputs.hpp"
+#include "campaign/process_identity.hpp"
+#include "campaign/sqlite_db.hpp"
+
+namespace grains::campaign {
+
+inline constexpr int kStoreSchemaVersion = 1;
+
+// Job states. A job is done when its results are stored; running while a campaign process
+// holds it; failed when its last run failed (retried while attempts < max_attempts).
+namespace job_state {
+inline constexpr const char* pending = "pending";
+inline constexpr const char* running = "running";
+inline constexpr const char* done = "done";
+inline constexpr const char* failed = "failed";
+}  // namespace job_state
+
+struct RegisterReport {
+  std::size_t jobs = 0;   // in the campaign
+  std::size_t added = 0;  // new in the store
+};
+
+struct StateCounts {
+  std::map<std::string, std::int64_t> by_state;  // pending, running, done, failed
+  std::int64_t total = 0;
+  std::int64_t get(const std::string& s) const {
+    const auto it = by_state.find(s);
+    return it == by_state.end() ? 0 : it->second;
+  }
+};
+
+struct JobRow {
+  std::string id, state_point_id, state;
+  std::uint64_t seed = 0;
+  int attempts = 0;
+  nlohmann::json parameters;
+  std::optional<std::string> error;
+};
+
+struct ClaimedJob {
+  std::string id;
+  int run = 0;  // job_runs.run of this start
+};
+
+struct HeldJob {  // a job in state running, with who holds it
+  std::string id;
+  ProcessIdentity owner;
+  long child_pid = 0;
+};
+
+class Store {
+ public:
+  enum class Access { Read, Write };
+  // Write: creates the database (and its directory) when missing and migrates it.
+  Store(const std::string& path, Access access);
+
+  Database& db() { return db_; }
+  const std::string& path() const { return path_; }
+  std::string journal_mode() { return db_.scalar_text("PRAGMA journal_mode").value_or(""); }
+  // Job directories live next to the database: results/fig1.sqlite -> results/fig1.jobs/<id>/.
+  std::string jobs_dir() const;
+  std::string job_dir(const std::string& id) const { return jobs_dir() + "/" + id; }
+
+  // Adds the campaign and its new jobs (existing jobs are never changed) and makes the
+  // campaign's job list the given one. Idempotent.
+  RegisterReport register_campaign(const CampaignSpec& spec, const std::vector<Job>& jobs);
+  std::vector<std::string> campaign_names();
+  std::optional<nlohmann::json> campaign_spec(const std::string& name);
+
+  // Jobs of the campaign that are not done, in run order.
+  std::vector<JobRow> unfinished_jobs(const std::string& campaign);
+  std::optional<JobRow> job(const std::string& id);
+  // The identity scene of a job (its state point's scene with its seed).
+  nlohmann::json job_scene(const std::string& id);
+
+  // Atomically takes a pending job, or a failed one with attempts < max_attempts, for `owner`
+  // and opens its job_runs row. nullopt when another process has it or it is finished.
+  std::optional<ClaimedJob> claim(const std::string& id, const ProcessIdentity& owner, int max_attempts, bool resumed);
+  void set_child(const ClaimedJob& job, long child_pid);
+
+  // Ends a run. Each applies only while `owner` still holds the job; false otherwise.
+  bool finish_done(const ClaimedJob& job, const ProcessIdentity& owner, const nlohmann::json& summary,
+                   const Timeseries& timeseries, const std::string& timeseries_mode);
+  bool finish_failed(const ClaimedJob& job, const ProcessIdentity& owner, int exit_code, const std::string& error);
+  bool finish_interrupted(const ClaimedJob& job, const ProcessIdentity& owner, int exit_code);
+
+  // Jobs in state running (any campaign), for stale-claim recovery.
+  std::vector<HeldJob> held_jobs();
+  // Takes over a job whose holder is gone; the open run becomes "abandoned". It can then be
+  // finished by `owner` (when its outputs are complete) or put back with release().
+  std::optional<ClaimedJob> take_over(const HeldJob& held, const ProcessIdentity& owner);
+  // Back to pending without counting an attempt (the run is marked `outcome`).
+  void release(const ClaimedJob& job, const ProcessIdentity& owner, const std::string& outcome,
+               std::optional<int> exit_code = std::nullopt);
+
+  StateCounts counts(const std::optional<std::string>& campaign);
+  // Failed jobs, most recent first (at most `limit`), and their number.
+  std::vector<JobRow> failures(const std::optional<std::string>& campaign, std::size_t limit);
+
+ private:
+  void create_schema();
+  void ensure_timeseries_columns(const std::vector<std::string>& names);
+
+  std::string path_;
+  Database db_;
+  std::vector<std::string> timeseries_columns_;
+};
+
+// Column name for a timeseries.csv header entry: lower-case letters, digits and '_'.
+std::string timeseries_column_name(const std::string& header);
+
+}  // namespace grains::campaign
