@@ -134,8 +134,10 @@ CampaignSpec parse_campaign(const nlohmann::json& input, const std::string& base
   doc["base_scene"] = spec.base_scene;
 
   const nlohmann::json& seeds = doc["seeds"];
-  if (seeds.is_number_integer() || seeds.is_number_unsigned()) {
-    const long n = seeds.get<long>();
+  const bool integral = seeds.is_number_integer() || seeds.is_number_unsigned() ||
+                        (seeds.is_number_float() && seeds.get<double>() == std::floor(seeds.get<double>()));
+  if (seeds.is_number() && integral) {
+    const long n = static_cast<long>(seeds.get<double>());
     for (long k = 1; k <= n; ++k) spec.seeds.push_back(static_cast<std::uint64_t>(k));
   } else if (seeds.is_array()) {
     for (const auto& s : seeds) spec.seeds.push_back(s.get<std::uint64_t>());
@@ -240,9 +242,21 @@ void set_path(nlohmann::json& doc, const std::string& path, const nlohmann::json
   }
 }
 
+void normalize_scene(nlohmann::json& scene) {
+  static const SchemaValidator scene_validator("scene.schema.json");
+  // Twice: the first pass fills defaults as the schema writes them ("default": 10 at a number
+  // field stays an integer), the second converts those to their type as well, so an omitted
+  // default and an explicit one are the same scene.
+  scene_validator.normalize(scene);
+  scene_validator.normalize(scene);
+}
+
 nlohmann::json runnable_scene(const nlohmann::json& identity, int threads) {
   nlohmann::json s = identity;
   s["threads"] = threads;
+  // Every default explicit and typed, so the scene grains run writes back (and resumes from)
+  // is this one exactly.
+  normalize_scene(s);
   return s;
 }
 
@@ -284,7 +298,6 @@ std::string value_text(const nlohmann::json& v) { return v.dump(); }
 }  // namespace
 
 std::vector<Job> expand(const CampaignSpec& spec) {
-  static const SchemaValidator scene_validator("scene.schema.json");
   const std::size_t n_points = spec.state_point_count();
   std::vector<Job> jobs;
   jobs.reserve(n_points * spec.seeds.size());
@@ -319,7 +332,7 @@ std::vector<Job> expand(const CampaignSpec& spec) {
           bad_point(spec, point, e.what());
         }
       }
-      scene_validator.normalize(s);
+      normalize_scene(s);
       Job job;
       job.scene = identity_scene(s);
       job.id = job_id(s);

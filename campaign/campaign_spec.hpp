@@ -67,7 +67,11 @@ CampaignSpec load_campaign_file(const std::string& path);
 // point throws InputError naming the axis and value.
 std::vector<Job> expand(const CampaignSpec& spec);
 
-// The scene file a job runs: its identity scene plus the resource fields.
+// SchemaValidator::normalize until every number has its schema type and every default of the
+// objects present is explicit (what a job's identity is computed from).
+void normalize_scene(nlohmann::json& scene);
+
+// The scene file a job runs: its identity scene plus the resource fields, fully normalised.
 nlohmann::json runnable_scene(const nlohmann::json& identity_scene, int threads);
 
 // Sets a dotted path in a JSON object (creating objects on the way; numeric segments index

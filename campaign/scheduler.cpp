@@ -151,7 +151,9 @@ bool Scheduler::ingest_if_complete(const ClaimedJob& job, const std::string& dir
     return false;
   }
   if (summary->contains("scene") && (*summary)["scene"].is_object()) {
-    const std::string id = job_id((*summary)["scene"]);
+    nlohmann::json scene = (*summary)["scene"];
+    normalize_scene(scene);
+    const std::string id = job_id(scene);
     if (id != job.id) {
       why_not = "summary.json is for another scene (job " + id + ")";
       return false;
@@ -357,7 +359,7 @@ void Scheduler::print_progress(bool force) {
   log() << "[campaign " << spec_.name << "] " << c.get(job_state::done) << "/" << c.total << " done, "
         << c.get(job_state::running) << " running, " << c.get(job_state::failed) << " failed, "
         << c.get(job_state::pending) << " pending  elapsed " << duration_text(now - start_time_) << "  ETA "
-        << (running_.empty() && queue_.empty() ? "done" : eta_text()) << std::endl;
+        << (stop_signal_ ? "stopped" : running_.empty() && queue_.empty() ? "done" : eta_text()) << std::endl;
 }
 
 RunReport Scheduler::run() {

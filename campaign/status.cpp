@@ -35,8 +35,10 @@ std::string status_report(Store& store, const std::optional<CampaignSpec>& spec,
     for (const std::string& n : store.campaign_names()) scopes.emplace_back(n);
   if (scopes.empty()) scopes.emplace_back(std::nullopt);
 
+  std::vector<StateCounts> counts;
   for (const auto& campaign : scopes) {
-    const StateCounts c = store.counts(campaign);
+    counts.push_back(store.counts(campaign));
+    const StateCounts& c = counts.back();
     o << "campaign " << (campaign ? *campaign : std::string("(none registered)")) << " in " << store.path() << ": "
       << c.total << " jobs\n";
     TextTable t;
@@ -69,9 +71,9 @@ std::string status_report(Store& store, const std::optional<CampaignSpec>& spec,
                                  : "") << "\n";
   }
 
-  for (const auto& campaign : scopes) {
-    const StateCounts c = store.counts(campaign);
-    const std::int64_t n_failed = c.get(job_state::failed);
+  for (std::size_t k = 0; k < scopes.size(); ++k) {
+    const auto& campaign = scopes[k];
+    const std::int64_t n_failed = counts[k].get(job_state::failed);
     if (n_failed == 0) continue;
     o << "failed" << (campaign ? " (" + *campaign + ")" : "") << ": " << n_failed << " job" << (n_failed == 1 ? "" : "s");
     if (n_failed > static_cast<std::int64_t>(max_listed)) o << ", the " << max_listed << " most recent";

@@ -586,10 +586,20 @@ void Store::release(const ClaimedJob& job, const ProcessIdentity& owner, const s
 StateCounts Store::counts(const std::optional<std::string>& campaign) {
   StateCounts c;
   for (const char* s : {job_state::pending, job_state::running, job_state::done, job_state::failed}) c.by_state[s] = 0;
-  Statement st = campaign ? db_.prepare("SELECT j.state, count(*) FROM campaign_jobs c JOIN jobs j ON j.job_id = c.job_id "
-                                        "WHERE c.campaign = ? GROUP BY j.state")
-                          : db_.prepare("SELECT state, count(*) FROM jobs GROUP BY state");
-  if (campaign) st.bind(1, *campaign);
+  // A campaign that has every job of the store (one store per campaign, the default) is
+  // counted on the state index alone; otherwise through its job list.
+  bool whole_store = !campaign.has_value();
+  if (campaign) {
+    Statement n = db_.prepare("SELECT count(*) FROM campaign_jobs WHERE campaign = ?");
+    n.bind(1, *campaign);
+    n.step();
+    whole_store = n.integer(0) == db_.scalar_integer("SELECT count(*) FROM jobs");
+  }
+  Statement st = whole_store ? db_.prepare("SELECT state, count(*) FROM jobs GROUP BY state")
+                             : db_.prepare("SELECT j.state, count(*) FROM campaign_jobs c "
+                                           "JOIN jobs j INDEXED BY jobs_state_by_id ON j.job_id = c.job_id "
+                                           "WHERE c.campaign = ? GROUP BY j.state");
+  if (!whole_store) st.bind(1, *campaign);
   while (st.step()) {
     c.by_state[st.text(0)] = st.integer(1);
     c.total += st.integer(1);
