@@ -25,15 +25,6 @@ if(GRAINS_NATIVE)
   add_compile_options(-march=native)
 endif()
 
-# Code version recorded in summaries, checkpoints and campaign stores.
-execute_process(COMMAND git describe --always --dirty --abbrev=12
-                WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
-                OUTPUT_VARIABLE GRAINS_GIT_VERSION OUTPUT_STRIP_TRAILING_WHITESPACE
-                ERROR_QUIET)
-if(NOT GRAINS_GIT_VERSION)
-  set(GRAINS_GIT_VERSION "unknown")
-endif()
-
 # JSON Schemas are the single source of truth for input validation; embed them in the binary.
 set(GRAINS_GENERATED ${CMAKE_BINARY_DIR}/generated)
 file(MAKE_DIRECTORY ${GRAINS_GENERATED})
@@ -45,7 +36,13 @@ add_custom_command(
   DEPENDS ${SCHEMA_FILES} ${CMAKE_SOURCE_DIR}/cmake/embed_files.cmake
   COMMENT "Embedding JSON schemas")
 add_custom_target(grains_schemas DEPENDS ${GRAINS_GENERATED}/embedded_schemas.hpp)
-configure_file(${CMAKE_SOURCE_DIR}/cmake/version.hpp.in ${GRAINS_GENERATED}/version.hpp @ONLY)
+# Code version recorded in summaries, checkpoints and campaign stores: regenerated at every
+# build from `git describe --dirty` (the file is only rewritten when it changes).
+add_custom_target(grains_version
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_SOURCE_DIR} -DOUT=${GRAINS_GENERATED}/version.hpp
+          -DPROJECT_VERSION=${PROJECT_VERSION} -P ${CMAKE_SOURCE_DIR}/cmake/write_version.cmake
+  BYPRODUCTS ${GRAINS_GENERATED}/version.hpp
+  COMMENT "Recording the code version")
 
 add_subdirectory(engine)
 add_subdirectory(campaign)

@@ -4,6 +4,7 @@ add_library(grains_engine
   state/particles.cpp
   neighbor/neighbor_list.cpp
   contact/contact_forces.cpp
+  lubrication/squeeze_lubrication.cpp
   integrate/velocity_verlet.cpp
   observables/stress.cpp
   observables/contact_number.cpp
@@ -21,7 +22,7 @@ add_library(grains_engine
   run/runner.cpp
   simulation.cpp
 )
-add_dependencies(grains_engine grains_schemas)
+add_dependencies(grains_engine grains_schemas grains_version)
 target_include_directories(grains_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${GRAINS_GENERATED})
 target_link_libraries(grains_engine PUBLIC OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json Eigen3::Eigen
                       PRIVATE valijson)

@@ -17,7 +17,24 @@ Simulation::Simulation(const Scene& scene)
       law_(HookeanContact::make(scene.contact.stiffness, scene.contact.friction, scene.contact.restitution,
                                 scene.contact.tangential_stiffness_ratio, scene.contact.tangential_damping_ratio)),
       protocol_(make_protocol(scene)) {
-  neighbors_.skin = scene.run.skin;
+  if (scene.lubrication) {
+    LubricationParams lp;
+    lp.viscosity = scene.lubrication->viscosity;
+    lp.h_min = scene.lubrication->h_min;
+    lp.h_max = scene.lubrication->h_max;
+    lp.scheme = scene.lubrication->scheme == "implicit" ? LubricationParams::Scheme::Implicit
+                : scene.lubrication->scheme == "pairwise" ? LubricationParams::Scheme::Pairwise
+                                                            : LubricationParams::Scheme::Explicit;
+    lp.tolerance = scene.lubrication->tolerance;
+    lp.stokes_drag = scene.lubrication->stokes_drag;
+    lubrication_ = std::make_unique<SqueezeLubrication>(lp);
+  }
+  configure_neighbors();
+}
+
+void Simulation::configure_neighbors() {
+  neighbors_.skin = scene_.run.skin;
+  neighbors_.reach = lubrication_ ? lubrication_->params().h_max : 0.0;
 }
 
 void Simulation::prepare() {
@@ -30,7 +47,7 @@ void Simulation::prepare() {
     b.wx = b.wy = b.wz = 0;
   }
   neighbors_ = NeighborList{};
-  neighbors_.skin = scene_.run.skin;
+  configure_neighbors();
   initialise();
 }
 
@@ -47,6 +64,8 @@ void Simulation::initialise() {
 
 void Simulation::compute_forces(bool with_stress) {
   contact_forces_.compute(particles_, box_, neighbors_, law_, scene_.run.dt, threads_, with_stress, stats_);
+  if (lubrication_ && lubrication_->params().scheme == LubricationParams::Scheme::Explicit)
+    lubrication_->add_forces(particles_, box_, neighbors_, with_stress, lub_stats_);
   stress_valid_ = with_stress;
   if (!(stats_.max_overlap_ratio <= kMaxOverlapRatio)) {
     std::ostringstream s;
@@ -81,9 +100,27 @@ void Simulation::unstable(const std::string& cause) const {
   throw InstabilityError(s.str());
 }
 
+void Simulation::lubricate(double h, bool first_half, bool with_stress) {
+  if (!lubrication_) return;
+  switch (lubrication_->params().scheme) {
+    case LubricationParams::Scheme::Implicit:
+      lubrication_->implicit_update(particles_, box_, neighbors_, h, with_stress, lub_stats_);
+      break;
+    case LubricationParams::Scheme::Pairwise:
+      lubrication_->pairwise_update(particles_, box_, neighbors_, h, first_half, with_stress, lub_stats_);
+      break;
+    case LubricationParams::Scheme::Explicit:
+      break;  // part of compute_forces
+  }
+}
+
 void Simulation::step(bool with_stress) {
   const double dt = scene_.run.dt;
+  // Velocity Verlet; wet scenes make each half kick semi-implicit in the lubrication,
+  // (M + dt/2 R) v' = M v + dt/2 F, so the drift moves with the lubricated velocity (exact
+  // for the overdamped balance R v = F).
   kick(particles_, 0.5 * dt, threads_);
+  lubricate(0.5 * dt, true, false);
   box_.advance(dt);
   neighbors_.add_strain(box_.shear_rate * dt);
   const DriftResult dr = drift(particles_, box_, dt, threads_);
@@ -92,15 +129,18 @@ void Simulation::step(bool with_stress) {
   strain_ += box_.shear_rate * dt;
   if (!dr.finite) unstable("a position or velocity is no longer finite");
   const bool protocol_stress = protocol_->needs_stress_every_step();
+  const bool stress = with_stress || protocol_stress;
   if (neighbors_.needs_rebuild(dr.max_displacement, box_)) neighbors_.build(particles_, box_, threads_);
-  compute_forces(with_stress || protocol_stress);
+  compute_forces(stress);
+  kick(particles_, 0.5 * dt, threads_);
+  lubricate(0.5 * dt, false, stress);
   if (protocol_stress) {
-    const StressTensor s = pair_stress(stats_.virial, box_.volume());
+    StressTensor s = pair_stress(stats_.virial, box_.volume());
+    if (lubrication_) s += pair_stress(lub_stats_.virial, box_.volume());
     protocol_->update(particles_, box_, &s, dt);
   } else {
     protocol_->update(particles_, box_, nullptr, dt);
   }
-  kick(particles_, 0.5 * dt, threads_);
 }
 
 void Simulation::save_state(BinaryWriter& w) const {
@@ -124,6 +164,7 @@ void Simulation::save_state(BinaryWriter& w) const {
   w.put(stats_.contacts);
   w.put(stats_.max_overlap_ratio);
   w.put(stress_valid_);
+  w.put(lub_stats_);
   w.put_string(protocol_->state().dump());
 }
 
@@ -153,6 +194,7 @@ void Simulation::load_state(BinaryReader& r) {
   stats_.contacts = r.get<long>();
   stats_.max_overlap_ratio = r.get<double>();
   stress_valid_ = r.get<bool>();
+  lub_stats_ = r.get<LubricationStepStats>();
   protocol_->restore(nlohmann::json::parse(r.get_string()));
 }
 
@@ -162,6 +204,7 @@ Sample Simulation::sample() {
   s.time = time_;
   s.strain = strain_;
   s.contact = stress_valid_ ? pair_stress(stats_.virial, box_.volume()) : StressTensor{};
+  if (lubrication_ && stress_valid_) s.lubrication = pair_stress(lub_stats_.virial, box_.volume());
   s.kinetic = kinetic_stress(particles_, box_, threads_);
   s.phi = solid_volume_ / box_.volume();
   s.z = contact_counter_.measure(particles_, box_, neighbors_);

@@ -1,12 +1,15 @@
 #pragma once
 // One realisation: the parts a scene names, assembled, and the time step that drives them.
-// Step: kick(dt/2), box and protocol advance, drift, neighbour rebuild when the skin could be
-// crossed, contact forces (with the stress only when someone asks), kick(dt/2).
+// Step: kick(dt/2), box advance, drift, neighbour rebuild when the skin could be crossed,
+// contact forces (with the stress only when someone asks; explicit lubrication here too),
+// kick(dt/2), the protocol. Wet scenes with the implicit or pairwise scheme follow each half
+// kick by a half step of lubrication acting on the velocities.
 #include <memory>
 
 #include "contact/contact_forces.hpp"
-#include "io/binary_io.hpp"
 #include "contact/hookean_contact.hpp"
+#include "io/binary_io.hpp"
+#include "lubrication/squeeze_lubrication.hpp"
 #include "neighbor/neighbor_list.hpp"
 #include "observables/contact_number.hpp"
 #include "observables/stress.hpp"
@@ -22,6 +25,13 @@ struct Sample {
   long step = 0;
   double time = 0, strain = 0;
   StressTensor contact, kinetic;
+  StressTensor lubrication;  // wet scenes only
+  // The paper's Sigma: the pair part, contact plus lubrication.
+  StressTensor pair() const {
+    StressTensor s = contact;
+    s += lubrication;
+    return s;
+  }
   double phi = 0;
   ContactNumber z;
   KineticEnergy energy;
@@ -68,6 +78,8 @@ class Simulation {
   double time() const { return time_; }
   double strain() const { return strain_; }
   const ContactStepStats& last_contact_stats() const { return stats_; }
+  bool wet() const { return lubrication_ != nullptr; }
+  const LubricationStepStats& last_lubrication_stats() const { return lub_stats_; }
   double solid_volume() const { return solid_volume_; }
 
   // Everything the next step depends on, for checkpoints: a restored simulation continues
@@ -77,6 +89,8 @@ class Simulation {
 
  private:
   void initialise();
+  void configure_neighbors();
+  void lubricate(double h, bool first_half, bool with_stress);  // implicit/pairwise lubrication over h
   void compute_forces(bool with_stress);
   [[noreturn]] void unstable(const std::string& cause) const;
 
@@ -89,7 +103,9 @@ class Simulation {
   ContactForces contact_forces_;
   ContactCounter contact_counter_;
   std::unique_ptr<Protocol> protocol_;
+  std::unique_ptr<SqueezeLubrication> lubrication_;  // null for a dry scene
   ContactStepStats stats_;
+  LubricationStepStats lub_stats_;
   bool stress_valid_ = false;
   long step_ = 0;
   double time_ = 0, strain_ = 0;

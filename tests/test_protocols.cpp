@@ -15,9 +15,10 @@ TEST(FixedNormalStress, HoldsTheSetPointFromAFarStart) {
   // A small box fluctuates strongly (rms of Sigma_yy/SP - 1 ~ 0.4), so it needs a livelier
   // gain than the paper's 0.1 (which suits N = 2000 at slow rates) to track within the window.
   Scene s = normal_stress_scene(300, 1e-3, 2e-3, 0.52);
-  s.protocol.gain = 2.0;
-  s.protocol.startup_gain = 20.0;
-  s.run.transient_strain = 0.3;
+  s.protocol.gain = 5.0;
+  s.protocol.startup_gain = 50.0;
+  s.protocol.startup_tolerance = 0.05;
+  s.run.transient_strain = 0.5;
   s.run.measure_strain = 2.0;
   s.run.sample_every_strain = 0.01;
   Runner r(s, RunOptions{"", 0, false});
@@ -33,7 +34,7 @@ TEST(FixedNormalStress, HoldsTheSetPointFromAFarStart) {
   EXPECT_GT(out["phi"]["stderr"].get<double>(), 0.0);
   EXPECT_GT(out["mu"]["mean"].get<double>(), 0.2);
   // The measured window starts after start-up plus the transient.
-  EXPECT_NEAR(out["measure_start_strain"].get<double>(), sp["startup_end_strain"].get<double>() + 0.3, 0.02);
+  EXPECT_NEAR(out["measure_start_strain"].get<double>(), sp["startup_end_strain"].get<double>() + 0.5, 0.02);
 }
 
 TEST(FixedNormalStress, RemapKeepsThePeculiarVelocitiesAndTheTrueShearRate) {

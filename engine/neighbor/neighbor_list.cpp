@@ -23,7 +23,7 @@ double NeighborList::skin_used(double max_displacement, const LeesEdwardsBox& bo
 }
 
 bool NeighborList::needs_rebuild(double max_displacement, const LeesEdwardsBox& box) const {
-  return builds_ == 0 || skin_used(max_displacement, box) >= skin;
+  return builds_ == 0 || skin_used(max_displacement, box) >= skin - reach;
 }
 
 void NeighborList::collect_history(const ParticleState& p) {

@@ -18,6 +18,9 @@ namespace grains {
 class NeighborList {
  public:
   double skin = 0.3;
+  // Interactions that reach beyond contact (lubrication, up to a gap h_max) use part of the
+  // skin: the list is rebuilt before an unlisted pair can come within contact + reach.
+  double reach = 0.0;
   bool sort_particles = true;  // reorder particles in cell order at each build (memory locality)
 
   // Pairs, sorted by i; history[k] is the tangential spring of pair k.

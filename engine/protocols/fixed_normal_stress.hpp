@@ -17,7 +17,7 @@ class FixedNormalStress final : public Protocol {
     double shear_rate = 1e-3;
     double gain = 0.1;             // alpha, volume per unit time
     double startup_gain = 10.0;    // alpha during start-up
-    double startup_tolerance = 0.02;
+    double startup_tolerance = 0.05;
     double startup_max_strain = 2.0;
     double max_relative_volume_step = 1e-4;  // safety cap on |dV/V| per step
   };

@@ -87,7 +87,9 @@ void Runner::open_timeseries(bool append) {
     *timeseries_ << "step,time,strain,measured,sigma_xy,sigma_yy,sigma_xx,sigma_zz,sigma_xz,sigma_yz,"
                     "kinetic_sigma_xy,kinetic_sigma_yy,kinetic_sigma_xx,kinetic_sigma_zz,phi,z,"
                     "z_without_rattlers,rattler_fraction,kinetic_energy,rotational_energy,ly,shear_rate,"
-                    "cpu_seconds\n";
+                    "cpu_seconds";
+    if (sim_.wet()) *timeseries_ << ",lubrication_sigma_xy,lubrication_sigma_yy";
+    *timeseries_ << "\n";
   }
   if (!*timeseries_) throw InputError("cannot write " + path);
   *timeseries_ << std::setprecision(10);
@@ -101,12 +103,15 @@ void Runner::take_sample() {
   ++st_.total_samples;
   if (!timeseries_) return;
   std::ostream& o = *timeseries_;
-  o << s.step << ',' << s.time << ',' << s.strain << ',' << (measured ? 1 : 0) << ',' << s.contact.xy() << ','
-    << s.contact.yy() << ',' << s.contact.xx() << ',' << s.contact.zz() << ',' << s.contact.sigma[2] << ','
-    << s.contact.sigma[5] << ',' << s.kinetic.xy() << ',' << s.kinetic.yy() << ',' << s.kinetic.xx() << ','
+  const StressTensor pair = s.pair();
+  o << s.step << ',' << s.time << ',' << s.strain << ',' << (measured ? 1 : 0) << ',' << pair.xy() << ','
+    << pair.yy() << ',' << pair.xx() << ',' << pair.zz() << ',' << pair.sigma[2] << ','
+    << pair.sigma[5] << ',' << s.kinetic.xy() << ',' << s.kinetic.yy() << ',' << s.kinetic.xx() << ','
     << s.kinetic.zz() << ',' << s.phi << ',' << s.z.z << ',' << s.z.z_without_rattlers << ','
     << s.z.rattler_fraction << ',' << s.energy.translational << ',' << s.energy.rotational << ',' << s.ly << ','
-    << s.shear_rate << ',' << s.cpu_seconds << '\n';
+    << s.shear_rate << ',' << s.cpu_seconds;
+  if (sim_.wet()) o << ',' << s.lubrication.xy() << ',' << s.lubrication.yy();
+  o << '\n';
 }
 
 void Runner::update_phase() {
@@ -207,7 +212,12 @@ void Runner::write_checkpoint() {
 }
 
 nlohmann::json Runner::summary() const {
-  nlohmann::json out = steady_state_json(samples_, scene_.run.sample_every_strain);
+  const double viscosity = scene_.lubrication ? scene_.lubrication->viscosity : 0.0;
+  nlohmann::json out = steady_state_json(samples_, scene_.run.sample_every_strain, viscosity);
+  if (sim_.wet())
+    out["lubrication"] = {{"scheme", scene_.lubrication->scheme},
+                          {"pairs_last_step", sim_.last_lubrication_stats().pairs},
+                          {"solver_iterations_last_step", sim_.last_lubrication_stats().iterations}};
   out["outcome"] = outcome_name(outcome_);
   out["protocol"] = scene_.protocol.name;
   if (nlohmann::json r = sim_.protocol().report(); !r.is_null()) out["set_point"] = r;

@@ -13,7 +13,7 @@ const std::vector<double>& SeriesSet::get(const std::string& name) const {
   throw std::logic_error("no series " + name);
 }
 
-SeriesSet measured_series(const std::vector<Sample>& samples) {
+SeriesSet measured_series(const std::vector<Sample>& samples, bool wet) {
   SeriesSet s;
   auto add = [&](const std::string& name, auto get) {
     s.names.push_back(name);
@@ -22,15 +22,21 @@ SeriesSet measured_series(const std::vector<Sample>& samples) {
     for (const Sample& x : samples) v.push_back(get(x));
     s.values.push_back(std::move(v));
   };
-  add("sigma_xy", [](const Sample& x) { return x.contact.xy(); });
-  add("sigma_yy", [](const Sample& x) { return x.contact.yy(); });
-  add("sigma_xx", [](const Sample& x) { return x.contact.xx(); });
-  add("sigma_zz", [](const Sample& x) { return x.contact.zz(); });
-  add("pressure", [](const Sample& x) { return x.contact.pressure(); });
+  add("sigma_xy", [](const Sample& x) { return x.pair().xy(); });
+  add("sigma_yy", [](const Sample& x) { return x.pair().yy(); });
+  add("sigma_xx", [](const Sample& x) { return x.pair().xx(); });
+  add("sigma_zz", [](const Sample& x) { return x.pair().zz(); });
+  add("pressure", [](const Sample& x) { return x.pair().pressure(); });
+  if (wet) {
+    add("contact_sigma_xy", [](const Sample& x) { return x.contact.xy(); });
+    add("contact_sigma_yy", [](const Sample& x) { return x.contact.yy(); });
+    add("lubrication_sigma_xy", [](const Sample& x) { return x.lubrication.xy(); });
+    add("lubrication_sigma_yy", [](const Sample& x) { return x.lubrication.yy(); });
+  }
   add("kinetic_sigma_xy", [](const Sample& x) { return x.kinetic.xy(); });
   add("kinetic_sigma_yy", [](const Sample& x) { return x.kinetic.yy(); });
-  add("total_sigma_xy", [](const Sample& x) { return x.contact.xy() + x.kinetic.xy(); });
-  add("total_sigma_yy", [](const Sample& x) { return x.contact.yy() + x.kinetic.yy(); });
+  add("total_sigma_xy", [](const Sample& x) { return x.pair().xy() + x.kinetic.xy(); });
+  add("total_sigma_yy", [](const Sample& x) { return x.pair().yy() + x.kinetic.yy(); });
   add("phi", [](const Sample& x) { return x.phi; });
   add("z", [](const Sample& x) { return x.z.z; });
   add("z_without_rattlers", [](const Sample& x) { return x.z.z_without_rattlers; });
@@ -42,7 +48,13 @@ SeriesSet measured_series(const std::vector<Sample>& samples) {
   return s;
 }
 
-BlockEstimate estimate(const SeriesSet& s, const std::string& name) {
+BlockEstimate estimate(const SeriesSet& s, const std::string& name, double viscosity) {
+  if (name == "viscous_number") {
+    BlockEstimate e = ratio_block_average(s.get("shear_rate"), s.get("sigma_yy"));
+    e.mean *= viscosity;
+    e.stderr_ *= viscosity;
+    return e;
+  }
   if (name == "mu") return ratio_block_average(s.get("sigma_xy"), s.get("sigma_yy"));
   if (name == "total_mu") return ratio_block_average(s.get("total_sigma_xy"), s.get("total_sigma_yy"));
   if (name == "inertial_number") return inertial_number_block_average(s.get("shear_rate"), s.get("sigma_yy"));
@@ -61,20 +73,22 @@ nlohmann::json estimate_json(const BlockEstimate& e, double sample_strain) {
           {"converged", e.converged}};
 }
 
-nlohmann::json steady_state_json(const std::vector<Sample>& measured, double sample_strain) {
-  const SeriesSet s = measured_series(measured);
+nlohmann::json steady_state_json(const std::vector<Sample>& measured, double sample_strain, double viscosity) {
+  const bool wet = viscosity > 0;
+  const SeriesSet s = measured_series(measured, wet);
   nlohmann::json out = nlohmann::json::object();
   nlohmann::json drifting = nlohmann::json::array();
   std::vector<std::string> names = s.names;
   names.insert(names.end(), {"mu", "total_mu", "inertial_number"});
+  if (wet) names.push_back("viscous_number");
   for (const std::string& name : names) {
-    const BlockEstimate e = estimate(s, name);
+    const BlockEstimate e = estimate(s, name, viscosity);
     nlohmann::json j = estimate_json(e, sample_strain);
     // Drift test on the series itself (for the derived ones, on their linearised series).
     std::vector<double> series;
-    if (name == "mu" || name == "total_mu" || name == "inertial_number") {
-      const bool total = name == "total_mu";
-      const auto& a = name == "inertial_number" ? s.get("shear_rate") : s.get(total ? "total_sigma_xy" : "sigma_xy");
+    if (name == "mu" || name == "total_mu" || name == "inertial_number" || name == "viscous_number") {
+      const bool total = name == "total_mu", rate = name == "inertial_number" || name == "viscous_number";
+      const auto& a = rate ? s.get("shear_rate") : s.get(total ? "total_sigma_xy" : "sigma_xy");
       const auto& b = s.get(total ? "total_sigma_yy" : "sigma_yy");
       for (std::size_t k = 0; k < a.size(); ++k)
         series.push_back(name == "inertial_number" ? a[k] / std::sqrt(std::max(1e-300, b[k])) : a[k] / b[k]);
@@ -87,6 +101,13 @@ nlohmann::json steady_state_json(const std::vector<Sample>& measured, double sam
     out[name] = j;
   }
   out["drifting"] = drifting;
+  if (wet) {
+    // Wet units (MODEL.md §1): tau_V = eta a / k, so gdot_w = eta gdot_d and St = gdot_d^2 / gdot_w.
+    const BlockEstimate g = block_average(s.get("shear_rate"));
+    out["viscosity"] = viscosity;
+    out["viscous_shear_rate"] = {{"mean", viscosity * g.mean}, {"stderr", viscosity * g.stderr_}};
+    out["stokes_number"] = {{"mean", g.mean / viscosity}, {"stderr", g.stderr_ / viscosity}};
+  }
 
   // Error against run time: the estimate over growing prefixes of the measured window.
   nlohmann::json cost = nlohmann::json::object();

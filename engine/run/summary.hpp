@@ -18,16 +18,19 @@ struct SeriesSet {
   std::vector<std::vector<double>> values;
   const std::vector<double>& get(const std::string& name) const;
 };
-SeriesSet measured_series(const std::vector<Sample>& samples);
+// wet: add the contact and lubrication parts of the pair stress as series of their own.
+SeriesSet measured_series(const std::vector<Sample>& samples, bool wet = false);
 
-// Any reported quantity, including the derived mu = <Sxy>/<Syy> and I = <gdot>/sqrt(<Syy>).
-BlockEstimate estimate(const SeriesSet& s, const std::string& name);
+// Any reported quantity, including the derived mu = <Sxy>/<Syy>, I = <gdot>/sqrt(<Syy>) and
+// (wet, viscosity eta) J = eta <gdot>/<Syy>.
+BlockEstimate estimate(const SeriesSet& s, const std::string& name, double viscosity = 0);
 BlockEstimate estimate(const std::vector<Sample>& samples, const std::string& name);
 
 // {"mean", "stderr", "effective_samples", "correlation_strain", "converged"}
 nlohmann::json estimate_json(const BlockEstimate& e, double sample_strain);
 
-// All steady-state quantities over the measured samples.
-nlohmann::json steady_state_json(const std::vector<Sample>& measured, double sample_strain);
+// All steady-state quantities over the measured samples. viscosity > 0: a wet scene (adds
+// the lubrication part of the stress, J, the viscous shear rate and the Stokes number).
+nlohmann::json steady_state_json(const std::vector<Sample>& measured, double sample_strain, double viscosity = 0);
 
 }  // namespace grains

@@ -61,6 +61,15 @@ TimeStepLimits contact_time_step_limits(const Scene& s) {
   return l;
 }
 
+double explicit_lubrication_time_step_limit(const Scene& s) {
+  if (!s.lubrication) return INFINITY;
+  const double r = s.min_radius();
+  const double m = s.particles.density * 4.0 / 3.0 * std::numbers::pi * r * r * r;
+  const double a = 0.5 * r;
+  const double kappa = 6.0 * std::numbers::pi * s.lubrication->viscosity * a * a;
+  return 2.0 * (0.5 * m) * s.lubrication->h_min / kappa;
+}
+
 namespace {
 
 void check(bool ok, const std::string& field, const std::string& msg) {
@@ -160,6 +169,22 @@ Scene load_scene(const nlohmann::json& input) {
           "target_quantities and max_strain need target_relative_error; allowed: set target_relative_error too");
   }
   s.threads = doc["threads"].get<int>();
+  if (doc.contains("lubrication")) {
+    const auto& jl = doc["lubrication"];
+    Scene::Lubrication l;
+    l.viscosity = jl["viscosity"].get<double>();
+    l.h_min = jl["h_min"].get<double>();
+    l.h_max = jl["h_max"].get<double>();
+    l.scheme = jl["scheme"].get<std::string>();
+    l.tolerance = jl["tolerance"].get<double>();
+    l.stokes_drag = jl["stokes_drag"].get<bool>();
+    check(l.h_min < l.h_max, "scene.lubrication.h_min",
+          "got " + fmt(l.h_min) + "; allowed: below h_max = " + fmt(l.h_max));
+    check(l.h_max < s.run.skin, "scene.lubrication.h_max",
+          "got " + fmt(l.h_max) + "; allowed: below run.skin = " + fmt(s.run.skin) +
+              " (lubricated pairs must stay in the neighbour list)");
+    s.lubrication = l;
+  }
 
   // Checks the schema cannot express.
   check(s.particles.radii.size() == s.particles.number_fractions.size(), "scene.particles.number_fractions",
@@ -191,6 +216,14 @@ Scene load_scene(const nlohmann::json& input) {
         "got " + fmt(s.run.dt) + ", at or above the stability limit " + fmt(lim.critical) +
             " of the stiffest contact (contact time " + fmt(lim.contact_time) + "); allowed: dt < " +
             fmt(lim.critical) + ", recommended <= " + fmt(lim.recommended));
+
+  if (s.lubrication && s.lubrication->scheme == "explicit") {
+    const double limit = explicit_lubrication_time_step_limit(s);
+    check(s.run.dt < limit, "scene.run.dt",
+          "got " + fmt(s.run.dt) + ", at or above the stability limit " + fmt(limit) +
+              " of explicit lubrication (2 m_eff h_min / kappa for the smallest pair); allowed: dt < " + fmt(limit) +
+              ", or lubrication.scheme \"implicit\"");
+  }
 
   s.json = doc;
   return s;

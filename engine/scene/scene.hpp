@@ -56,6 +56,14 @@ struct Scene {
     double max_strain = 0;                     // with a target error
   } run;
 
+  struct Lubrication {
+    double viscosity = 1.0, h_min = 1e-3, h_max = 0.05;
+    std::string scheme = "implicit";  // implicit | pairwise | explicit
+    double tolerance = 1e-8;
+    bool stokes_drag = false;
+  };
+  std::optional<Lubrication> lubrication;  // absent: dry
+
   int threads = 1;
 
   nlohmann::json json;  // the scene as run: normalised, defaults filled in
@@ -79,5 +87,8 @@ struct TimeStepLimits {
   double recommended;   // contact_time / 50
 };
 TimeStepLimits contact_time_step_limits(const Scene& scene);
+
+// Explicit lubrication: the largest stable dt for the stiffest pair at h_min.
+double explicit_lubrication_time_step_limit(const Scene& scene);
 
 }  // namespace grains

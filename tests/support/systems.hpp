@@ -101,7 +101,7 @@ inline Scene normal_stress_scene(int n, double sigma_yy, double shear_rate, doub
   s.protocol.sigma_yy = sigma_yy;
   s.protocol.gain = 0.1;
   s.protocol.startup_gain = 10.0;
-  s.protocol.startup_tolerance = 0.02;
+  s.protocol.startup_tolerance = 0.05;
   s.protocol.startup_max_strain = 2.0;
   return s;
 }

@@ -1,0 +1,233 @@
+#include "lubrication/squeeze_lubrication.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+namespace grains {
+
+double SqueezeLubrication::coefficient(double ri, double rj, double h) const {
+  const double a = ri * rj / (ri + rj);
+  return 6.0 * std::numbers::pi * p_.viscosity * a * a / std::max(h, p_.h_min);
+}
+
+double SqueezeLubrication::explicit_time_step_limit(const LubricationParams& p, double r_min, double density) {
+  const double m = density * 4.0 / 3.0 * std::numbers::pi * r_min * r_min * r_min;
+  const double meff = 0.5 * m;
+  const double a = 0.5 * r_min;
+  const double c = 6.0 * std::numbers::pi * p.viscosity * a * a / p.h_min;
+  return 2.0 * meff / c;  // explicit damping m dw/dt = -c w is stable for dt < 2 m / c
+}
+
+void SqueezeLubrication::collect(const ParticleState& p, const LeesEdwardsBox& box, const NeighborList& list) {
+  li_.clear();
+  lj_.clear();
+  n_.clear();
+  d_.clear();
+  c_.clear();
+  shift_.clear();
+  for (std::size_t k = 0; k < list.size(); ++k) {
+    const Body& a = p.body[list.pair_i[k]];
+    const Body& b = p.body[list.pair_j[k]];
+    double dvx;
+    const Vec3 d = box.minimum_image({a.x - b.x, a.y - b.y, a.z - b.z}, dvx);
+    const double dist = norm(d);
+    const double h = dist - a.radius - b.radius;
+    if (h > p_.h_max) continue;
+    const Vec3 n = d * (1.0 / dist);
+    li_.push_back(list.pair_i[k]);
+    lj_.push_back(list.pair_j[k]);
+    n_.push_back(n);
+    d_.push_back(d);
+    c_.push_back(coefficient(a.radius, b.radius, h));
+    shift_.push_back(n.x * dvx);
+  }
+}
+
+void SqueezeLubrication::add_forces(ParticleState& p, const LeesEdwardsBox& box, const NeighborList& list,
+                                    bool with_stress, LubricationStepStats& stats) {
+  collect(p, box, list);
+  stats = LubricationStepStats{};
+  stats.pairs = static_cast<long>(li_.size());
+  for (std::size_t k = 0; k < li_.size(); ++k) {
+    const Body& a = p.body[li_[k]];
+    const Body& b = p.body[lj_[k]];
+    const Vec3& n = n_[k];
+    const double w = n.x * (a.vx - b.vx) + n.y * (a.vy - b.vy) + n.z * (a.vz - b.vz) + shift_[k];
+    const Vec3 f = (-c_[k] * w) * n;
+    p.force[li_[k]] += f;
+    p.force[lj_[k]] -= f;
+    if (with_stress) {
+      const double dd[3] = {d_[k].x, d_[k].y, d_[k].z}, ff[3] = {f.x, f.y, f.z};
+      for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 3; ++c) stats.virial[3 * r + c] += dd[r] * ff[c];
+    }
+  }
+  if (p_.stokes_drag) {
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      const Body& b = p.body[i];
+      const double g = 6.0 * std::numbers::pi * p_.viscosity * b.radius;
+      p.force[i] -= g * Vec3{b.vx - box.shear_rate * b.y, b.vy, b.vz};
+    }
+  }
+}
+
+void SqueezeLubrication::apply(const Eigen::VectorXd& v, Eigen::VectorXd& out, double dt) const {
+  const std::size_t n = static_cast<std::size_t>(v.size() / 3);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double m = mass_[3 * i] + dt * drag_[i];
+    out[3 * i] = m * v[3 * i];
+    out[3 * i + 1] = m * v[3 * i + 1];
+    out[3 * i + 2] = m * v[3 * i + 2];
+  }
+  for (std::size_t k = 0; k < li_.size(); ++k) {
+    const std::size_t i = 3 * static_cast<std::size_t>(li_[k]), j = 3 * static_cast<std::size_t>(lj_[k]);
+    const Vec3& nn = n_[k];
+    const double w = nn.x * (v[i] - v[j]) + nn.y * (v[i + 1] - v[j + 1]) + nn.z * (v[i + 2] - v[j + 2]);
+    const double s = dt * c_[k] * w;
+    out[i] += s * nn.x;
+    out[i + 1] += s * nn.y;
+    out[i + 2] += s * nn.z;
+    out[j] -= s * nn.x;
+    out[j + 1] -= s * nn.y;
+    out[j + 2] -= s * nn.z;
+  }
+}
+
+void SqueezeLubrication::implicit_update(ParticleState& p, const LeesEdwardsBox& box, const NeighborList& list,
+                                         double dt, bool with_stress, LubricationStepStats& stats) {
+  collect(p, box, list);
+  stats = LubricationStepStats{};
+  stats.pairs = static_cast<long>(li_.size());
+  const std::size_t n = p.size(), dim = 3 * n;
+  if (static_cast<std::size_t>(x_.size()) != dim) {
+    mass_.resize(dim);
+    drag_.resize(n);
+    x_.resize(dim);
+    b_.resize(dim);
+    r_.resize(dim);
+    z_.resize(dim);
+    q_.resize(dim);
+    s_.resize(dim);
+    block_inv_.resize(n);
+  }
+  // b = M v + dt (drag u_inf - sum_pairs c (n . shift) n), x0 = v.
+  for (std::size_t i = 0; i < n; ++i) {
+    const Body& q = p.body[i];
+    mass_[3 * i] = mass_[3 * i + 1] = mass_[3 * i + 2] = q.mass;
+    drag_[i] = p_.stokes_drag ? 6.0 * std::numbers::pi * p_.viscosity * q.radius : 0.0;
+    x_[3 * i] = q.vx;
+    x_[3 * i + 1] = q.vy;
+    x_[3 * i + 2] = q.vz;
+    b_[3 * i] = q.mass * q.vx + dt * drag_[i] * box.shear_rate * q.y;
+    b_[3 * i + 1] = q.mass * q.vy;
+    b_[3 * i + 2] = q.mass * q.vz;
+    block_inv_[i] = Eigen::Matrix3d::Identity() * (q.mass + dt * drag_[i]);
+  }
+  for (std::size_t k = 0; k < li_.size(); ++k) {
+    const std::size_t i = li_[k], j = lj_[k];
+    const Vec3& nn = n_[k];
+    const double s = -dt * c_[k] * shift_[k];
+    b_[3 * i] += s * nn.x;
+    b_[3 * i + 1] += s * nn.y;
+    b_[3 * i + 2] += s * nn.z;
+    b_[3 * j] -= s * nn.x;
+    b_[3 * j + 1] -= s * nn.y;
+    b_[3 * j + 2] -= s * nn.z;
+    const Eigen::Vector3d e(nn.x, nn.y, nn.z);
+    const Eigen::Matrix3d nnT = dt * c_[k] * e * e.transpose();
+    block_inv_[i] += nnT;
+    block_inv_[j] += nnT;
+  }
+  for (std::size_t i = 0; i < n; ++i) block_inv_[i] = block_inv_[i].inverse().eval();
+  auto precondition = [&](const Eigen::VectorXd& in, Eigen::VectorXd& out) {
+    for (std::size_t i = 0; i < n; ++i) out.segment<3>(3 * i) = block_inv_[i] * in.segment<3>(3 * i);
+  };
+
+  // Preconditioned conjugate gradients.
+  apply(x_, q_, dt);
+  r_ = b_ - q_;
+  const double bnorm = std::max(b_.norm(), 1e-300);
+  precondition(r_, z_);
+  s_ = z_;
+  double rz = r_.dot(z_);
+  int it = 0;
+  double res = r_.norm() / bnorm;
+  while (res > p_.tolerance && it < p_.max_iterations) {
+    apply(s_, q_, dt);
+    const double alpha = rz / s_.dot(q_);
+    x_ += alpha * s_;
+    r_ -= alpha * q_;
+    res = r_.norm() / bnorm;
+    ++it;
+    if (res <= p_.tolerance) break;
+    precondition(r_, z_);
+    const double rz_new = r_.dot(z_);
+    s_ = z_ + (rz_new / rz) * s_;
+    rz = rz_new;
+  }
+  stats.iterations = it;
+  stats.residual = res;
+
+  // The lubrication force that acted, for the stress: F_i = -c (n . (v'_i - v'_j + shift)) n.
+  if (with_stress)
+    for (std::size_t k = 0; k < li_.size(); ++k) {
+      const std::size_t i = 3 * static_cast<std::size_t>(li_[k]), j = 3 * static_cast<std::size_t>(lj_[k]);
+      const Vec3& nn = n_[k];
+      const double w = nn.x * (x_[i] - x_[j]) + nn.y * (x_[i + 1] - x_[j + 1]) + nn.z * (x_[i + 2] - x_[j + 2]) + shift_[k];
+      const Vec3 f = (-c_[k] * w) * nn;
+      const double dd[3] = {d_[k].x, d_[k].y, d_[k].z}, ff[3] = {f.x, f.y, f.z};
+      for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 3; ++c) stats.virial[3 * r + c] += dd[r] * ff[c];
+    }
+  for (std::size_t i = 0; i < n; ++i) {
+    Body& q = p.body[i];
+    q.vx = x_[3 * i];
+    q.vy = x_[3 * i + 1];
+    q.vz = x_[3 * i + 2];
+  }
+}
+
+void SqueezeLubrication::pairwise_update(ParticleState& p, const LeesEdwardsBox& box, const NeighborList& list,
+                                         double dt, bool forward, bool with_stress, LubricationStepStats& stats) {
+  collect(p, box, list);
+  stats = LubricationStepStats{};
+  stats.pairs = static_cast<long>(li_.size());
+  const std::size_t np = li_.size();
+  // Impulse per pair over the sweep: the force that acted is impulse / dt.
+  impulse_.assign(np, 0.0);
+  auto relax = [&](std::size_t k, double h) {
+    Body& a = p.body[li_[k]];
+    Body& b = p.body[lj_[k]];
+    const Vec3& n = n_[k];
+    const double w = n.x * (a.vx - b.vx) + n.y * (a.vy - b.vy) + n.z * (a.vz - b.vz) + shift_[k];
+    const double meff = a.mass * b.mass / (a.mass + b.mass);
+    const double g = h * c_[k] / meff;
+    const double j = -meff * w * g / (1.0 + g);  // two-body backward Euler: w' = w / (1 + g)
+    a.vx += j * a.inv_mass * n.x; a.vy += j * a.inv_mass * n.y; a.vz += j * a.inv_mass * n.z;
+    b.vx -= j * b.inv_mass * n.x; b.vy -= j * b.inv_mass * n.y; b.vz -= j * b.inv_mass * n.z;
+    impulse_[k] += j;
+  };
+  if (forward)
+    for (std::size_t k = 0; k < np; ++k) relax(k, dt);
+  else
+    for (std::size_t k = np; k-- > 0;) relax(k, dt);
+  if (p_.stokes_drag)
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      Body& q = p.body[i];
+      const double g = dt * 6.0 * std::numbers::pi * p_.viscosity * q.radius * q.inv_mass;
+      const double ux = box.shear_rate * q.y;
+      q.vx = ux + (q.vx - ux) / (1 + g);
+      q.vy /= 1 + g;
+      q.vz /= 1 + g;
+    }
+  if (with_stress)
+    for (std::size_t k = 0; k < np; ++k) {
+      const Vec3 f = (impulse_[k] / dt) * n_[k];
+      const double dd[3] = {d_[k].x, d_[k].y, d_[k].z}, ff[3] = {f.x, f.y, f.z};
+      for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 3; ++c) stats.virial[3 * r + c] += dd[r] * ff[c];
+    }
+}
+
+}  // namespace grains

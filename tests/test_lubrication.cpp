@@ -1,0 +1,119 @@
+// Lubrication (MODEL.md §4): two spheres pushed together by a constant force follow the
+// analytic squeeze law h(t) = h0 exp(-F t / kappa) (from F = kappa hdot / h, inertia
+// negligible) down to h_min, with both the implicit and the explicit scheme; the implicit
+// one at the dry time step.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "lubrication/squeeze_lubrication.hpp"
+#include "support/systems.hpp"
+
+using namespace grains;
+using namespace grains::testing;
+
+namespace {
+struct SqueezeRun {
+  std::vector<double> t, h;
+};
+
+SqueezeRun squeeze(LubricationParams::Scheme scheme, double dt, double force, double eta) {
+  LubricationParams lp;
+  lp.viscosity = eta;
+  lp.scheme = scheme;
+  SqueezeLubrication lub(lp);
+  ParticleState p;
+  LeesEdwardsBox box{40, 40, 40, 0, 0};
+  const double h0 = 0.04;
+  add_particle(p, 10, 20, 20, 1.0);
+  add_particle(p, 12 + h0, 20, 20, 1.0);
+  NeighborList list;
+  list.skin = 0.3;
+  list.sort_particles = false;
+  list.build(p, box, 1);
+  LubricationStepStats stats;
+  SqueezeRun out;
+  double t = 0;
+  while (true) {
+    const double h = p.body[1].x - p.body[0].x - 2.0;
+    out.t.push_back(t);
+    out.h.push_back(h);
+    if (h < 2e-3 || t > 1e4) break;
+    // The engine's step: half kick, half lubrication, drift, half kick, half lubrication.
+    auto half = [&](bool first) {
+      for (int i = 0; i < 2; ++i) p.force[i] = Vec3{i == 0 ? force : -force, 0, 0};
+      if (scheme == LubricationParams::Scheme::Explicit) lub.add_forces(p, box, list, false, stats);
+      for (int i = 0; i < 2; ++i) p.body[i].vx += 0.5 * dt * p.force[i].x * p.body[i].inv_mass;
+      if (scheme == LubricationParams::Scheme::Implicit) lub.implicit_update(p, box, list, 0.5 * dt, false, stats);
+      if (scheme == LubricationParams::Scheme::Pairwise) lub.pairwise_update(p, box, list, 0.5 * dt, first, false, stats);
+    };
+    half(true);
+    for (int i = 0; i < 2; ++i) p.body[i].x += dt * p.body[i].vx;
+    half(false);
+    t += dt;
+  }
+  return out;
+}
+
+void expect_squeeze_law(const SqueezeRun& r, double force, double eta) {
+  const double kappa = 6 * std::numbers::pi * eta * 0.25;
+  ASSERT_GT(r.t.size(), 100u);
+  // Compare after the (tiny) inertial start, m_eff h0 / kappa.
+  for (std::size_t k = r.t.size() / 20; k < r.t.size(); k += r.t.size() / 20) {
+    const double expected = 0.04 * std::exp(-force * r.t[k] / kappa);
+    EXPECT_NEAR(r.h[k] / expected, 1.0, 0.01) << "t = " << r.t[k] << ", h = " << r.h[k];
+  }
+  EXPECT_LT(r.h.back(), 2e-3);
+}
+}  // namespace
+
+TEST(Lubrication, ImplicitSqueezeFollowsTheAnalyticLawAtTheDryTimeStep) {
+  // dt = 0.01 is far beyond the explicit limit near contact (2 m_eff h / kappa ~ 2e-3 at h = 2e-3).
+  expect_squeeze_law(squeeze(LubricationParams::Scheme::Implicit, 0.01, 0.05, 1.0), 0.05, 1.0);
+}
+
+TEST(Lubrication, PairwiseSqueezeFollowsTheAnalyticLaw) {
+  expect_squeeze_law(squeeze(LubricationParams::Scheme::Pairwise, 0.01, 0.05, 1.0), 0.05, 1.0);
+}
+
+TEST(Lubrication, ExplicitSqueezeFollowsTheAnalyticLawBelowItsLimit) {
+  expect_squeeze_law(squeeze(LubricationParams::Scheme::Explicit, 2e-4, 0.05, 1.0), 0.05, 1.0);
+}
+
+TEST(Lubrication, ExplicitSchemeBlowsUpAboveItsLimitImplicitDoesNot) {
+  // The explicit limit for two unit spheres at h_min: 2 m_eff h_min / kappa.
+  LubricationParams lp;
+  lp.viscosity = 1.0;
+  const double limit = SqueezeLubrication::explicit_time_step_limit(lp, 1.0, 1.0);
+  EXPECT_NEAR(limit, 2 * (2.0 / 3.0 * std::numbers::pi) * 1e-3 / (6 * std::numbers::pi * 0.25), 1e-12);
+  // Pressed to h_min, a relative velocity kick decays implicitly but grows explicitly at 3x the limit.
+  for (auto scheme : {LubricationParams::Scheme::Implicit, LubricationParams::Scheme::Explicit}) {
+    lp.scheme = scheme;
+    SqueezeLubrication lub(lp);
+    ParticleState p;
+    LeesEdwardsBox box{40, 40, 40, 0, 0};
+    add_particle(p, 10, 20, 20, 1.0);
+    add_particle(p, 12.0005, 20, 20, 1.0);
+    p.body[0].vx = 1e-3;
+    NeighborList list;
+    list.sort_particles = false;
+    list.build(p, box, 1);
+    LubricationStepStats stats;
+    const double dt = 3 * limit;
+    for (int k = 0; k < 50; ++k) {
+      p.force[0] = p.force[1] = Vec3{};
+      if (scheme == LubricationParams::Scheme::Explicit) {
+        lub.add_forces(p, box, list, false, stats);
+        for (int i = 0; i < 2; ++i) p.body[i].vx += dt * p.force[i].x * p.body[i].inv_mass;
+      } else {
+        lub.implicit_update(p, box, list, dt, false, stats);
+      }
+    }
+    const double w = std::fabs(p.body[0].vx - p.body[1].vx);
+    if (scheme == LubricationParams::Scheme::Implicit)
+      EXPECT_LT(w, 1e-6);
+    else
+      EXPECT_GT(w, 1.0);  // grew by |1 - 3*2|^50
+  }
+}
