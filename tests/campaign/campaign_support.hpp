@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -87,6 +88,7 @@ class GrainsProcess {
     std::vector<char*> argv;
     for (std::string& a : text) argv.push_back(a.data());
     argv.push_back(nullptr);
+    std::fflush(nullptr);  // or the child's freopen writes the parent's buffered output again
     pid_ = ::fork();
     if (pid_ == 0) {
       std::FILE* o = std::freopen(out_.c_str(), "w", stdout);

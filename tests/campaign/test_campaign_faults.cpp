@@ -1,0 +1,162 @@
+// Faults: a campaign interrupted by SIGINT twice, or killed with kill -9 at random moments,
+// then resumed, ends with the same results as one run straight through, every job done
+// exactly once and the database intact after every trial; two campaign processes on one
+// database never run the same job twice.
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "campaign_support.hpp"
+
+namespace grains::campaign {
+namespace {
+
+using testing::GrainsProcess;
+using testing::integrity;
+using testing::results_dump;
+using testing::rows;
+using testing::run_grains;
+using testing::ScratchDir;
+using testing::write_json;
+
+// 12 jobs of a few tenths of a second each (10^4 steps at shear rate 1e-3 for 1 unit of strain).
+nlohmann::json fault_campaign() { return testing::tiny_campaign("faults", 3, 1.0, {0.001, 0.002}); }
+
+std::int64_t count(const std::string& db_path, const std::string& sql) {
+  Database db(db_path, Database::Mode::ReadOnly);
+  return db.scalar_integer(sql);
+}
+
+// The same while a campaign process may still be creating the database: -1 until it can.
+std::int64_t count_now(const std::string& db_path, const std::string& sql) {
+  if (!std::filesystem::exists(db_path)) return -1;
+  try {
+    return count(db_path, sql);
+  } catch (const std::exception&) {
+    return -1;
+  }
+}
+
+// Every job done, each by exactly one run that ended "done", and no run left open.
+void expect_each_job_done_once(const std::string& db_path, std::int64_t jobs) {
+  EXPECT_EQ(count(db_path, "SELECT count(*) FROM jobs WHERE state = 'done'"), jobs);
+  EXPECT_EQ(count(db_path, "SELECT count(*) FROM job_runs WHERE outcome = 'done'"), jobs);
+  EXPECT_EQ(count(db_path, "SELECT count(DISTINCT job_id) FROM job_runs WHERE outcome = 'done'"), jobs);
+  EXPECT_EQ(count(db_path, "SELECT count(*) FROM job_runs WHERE outcome = 'running'"), 0);
+  EXPECT_EQ(count(db_path, "SELECT count(*) FROM job_summaries"), jobs);
+  EXPECT_EQ(count(db_path, "SELECT count(*) FROM (SELECT job_id FROM results GROUP BY job_id HAVING count(*) != "
+                           "(SELECT count(*) FROM results WHERE job_id = (SELECT min(job_id) FROM results)))"),
+            0);
+}
+
+class CampaignFaults : public ::testing::Test {
+ protected:
+  // The same campaign run straight through, once for all the tests here.
+  static void SetUpTestSuite() {
+    dir_ = new ScratchDir("faults");
+    campaign_ = write_json(dir_->path("c.json"), fault_campaign());
+    reference_ = dir_->path("reference.sqlite");
+    std::string out, err;
+    ASSERT_EQ(run_grains({"campaign", "run", campaign_, "--db", reference_, "-q"}, dir_->path("ref"), &out, &err), 0) << out << err;
+    ASSERT_EQ(count(reference_, "SELECT count(*) FROM jobs WHERE state = 'done'"), 12);
+  }
+  static void TearDownTestSuite() {
+    delete dir_;
+    dir_ = nullptr;
+  }
+  static void expect_same_results(const std::string& db_path) {
+    const auto a = results_dump(reference_), b = results_dump(db_path);
+    for (const auto& [table, ref_rows] : a) {
+      ASSERT_EQ(b.at(table).size(), ref_rows.size()) << table;
+      for (std::size_t k = 0; k < ref_rows.size(); ++k) ASSERT_EQ(b.at(table)[k], ref_rows[k]) << table << " row " << k;
+    }
+  }
+  static ScratchDir* dir_;
+  static std::string campaign_, reference_;
+};
+ScratchDir* CampaignFaults::dir_ = nullptr;
+std::string CampaignFaults::campaign_, CampaignFaults::reference_;
+
+TEST_F(CampaignFaults, InterruptedTwiceBySigintAndResumedEqualsAStraightRun) {
+  ScratchDir dir("sigint");
+  const std::string db = dir.path("sigint.sqlite");
+  for (int trial = 0; trial < 2; ++trial) {
+    const std::int64_t runs_before = std::filesystem::exists(db) ? count(db, "SELECT count(*) FROM job_runs") : 0;
+    GrainsProcess p({"campaign", "run", campaign_, "--db", db, "-q"}, dir.path("t" + std::to_string(trial)));
+    // Interrupt while one of this process's jobs is past its preparation (it has written
+    // samples), so that it stops with a checkpoint.
+    ASSERT_TRUE(testing::eventually([&] {
+      if (count_now(db, "SELECT count(*) FROM job_runs") <= runs_before) return false;
+      try {
+        Database d(db, Database::Mode::ReadOnly);
+        for (const auto& r : rows(d, "SELECT job_id FROM job_runs WHERE outcome = 'running' AND child_pid IS NOT NULL")) {
+          const std::string ts = dir.path("sigint.jobs/" + r[0] + "/timeseries.csv");
+          const std::string text = testing::read_text(ts);
+          if (std::count(text.begin(), text.end(), '\n') >= 5) return true;
+        }
+      } catch (const std::exception&) {
+      }
+      return false;
+    }));
+    p.signal(SIGINT);
+    ASSERT_EQ(p.wait(), 130) << p.out() << p.err();
+    EXPECT_NE(p.out().find("run the same command again to continue"), std::string::npos) << p.out();
+    EXPECT_EQ(integrity(db), "ok");
+    EXPECT_EQ(count(db, "SELECT count(*) FROM jobs WHERE state = 'running'"), 0) << "the stop leaves no job held";
+    EXPECT_GE(count(db, "SELECT count(*) FROM job_runs WHERE outcome = 'interrupted'"), trial + 1);
+  }
+  std::string out, err;
+  ASSERT_EQ(run_grains({"campaign", "run", campaign_, "--db", db, "-q"}, dir.path("final"), &out, &err), 0) << out << err;
+  EXPECT_EQ(integrity(db), "ok");
+  expect_each_job_done_once(db, 12);
+  // Interrupted runs continued from their checkpoints.
+  EXPECT_GE(count(db, "SELECT count(*) FROM job_runs WHERE resumed = 1 AND outcome = 'done'"), 1);
+  EXPECT_GE(count(db, "SELECT count(*) FROM job_summaries WHERE resumes >= 1"), 1);
+  expect_same_results(db);
+}
+
+TEST_F(CampaignFaults, KilledAtRandomMomentsAndResumedEqualsAStraightRun) {
+  ScratchDir dir("kill9");
+  const std::string db = dir.path("kill9.sqlite");
+  const char* env = std::getenv("GRAINS_FAULT_SEED");
+  const unsigned seed = env ? static_cast<unsigned>(std::stoul(env)) : std::random_device{}();
+  std::cout << "[ kill -9 moments from seed " << seed << " (GRAINS_FAULT_SEED) ]\n";
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> moment(0.02, 0.8);
+  for (int trial = 0; trial < 5; ++trial) {
+    GrainsProcess p({"campaign", "run", campaign_, "--db", db, "-q"}, dir.path("t" + std::to_string(trial)));
+    std::this_thread::sleep_for(std::chrono::duration<double>(moment(rng)));
+    p.signal(SIGKILL);
+    const int rc = p.wait();
+    EXPECT_TRUE(rc == 137 || rc == 0) << rc << p.err();
+    if (std::filesystem::exists(db)) EXPECT_EQ(integrity(db), "ok") << "after kill -9 number " << trial;
+  }
+  std::string out, err;
+  ASSERT_EQ(run_grains({"campaign", "run", campaign_, "--db", db, "-q"}, dir.path("final"), &out, &err), 0) << out << err;
+  EXPECT_EQ(integrity(db), "ok");
+  expect_each_job_done_once(db, 12);
+  expect_same_results(db);
+  Database d(db, Database::Mode::ReadOnly);
+  for (const auto& r : rows(d, "SELECT outcome, resumed, count(*) FROM job_runs GROUP BY outcome, resumed"))
+    std::cout << "[ runs " << r[0] << (r[1] == "1" ? " (resumed from a checkpoint)" : "") << ": " << r[2] << " ]\n";
+}
+
+TEST_F(CampaignFaults, TwoCampaignProcessesOnOneDatabaseNeverRunTheSameJob) {
+  ScratchDir dir("two");
+  const std::string db = dir.path("two.sqlite");
+  GrainsProcess a({"campaign", "run", campaign_, "--db", db, "--jobs", "1", "-q"}, dir.path("a"));
+  GrainsProcess b({"campaign", "run", campaign_, "--db", db, "--jobs", "1", "-q"}, dir.path("b"));
+  ASSERT_EQ(a.wait(), 0) << a.err();
+  ASSERT_EQ(b.wait(), 0) << b.err();
+  EXPECT_EQ(integrity(db), "ok");
+  // Each job started exactly once, by one of the two.
+  EXPECT_EQ(count(db, "SELECT count(*) FROM job_runs"), 12);
+  expect_each_job_done_once(db, 12);
+  Database d(db, Database::Mode::ReadOnly);
+  const auto runners = rows(d, "SELECT runner_pid, count(*) FROM job_runs GROUP BY runner_pid");
+  EXPECT_EQ(runners.size(), 2u) << "both processes ran jobs";
+  expect_same_results(db);
+}
+
+}  // namespace
+}  // namespace grains::campaign
