@@ -254,6 +254,8 @@ void normalize_scene(nlohmann::json& scene) {
 nlohmann::json runnable_scene(const nlohmann::json& identity, int threads) {
   nlohmann::json s = identity;
   s["threads"] = threads;
+  // The run's progress file (the campaign's ETA) is rewritten at this interval.
+  if (s.contains("run") && s["run"].is_object()) s["run"]["progress_every_seconds"] = 2.0;
   // Every default explicit and typed, so the scene grains run writes back (and resumes from)
   // is this one exactly.
   normalize_scene(s);

@@ -82,6 +82,23 @@ class BlockedSignals {
 
 }  // namespace
 
+double expected_work(const nlohmann::json& scene) {
+  const nlohmann::json* n = find_path(scene, "particles.count");
+  const nlohmann::json* dt = find_path(scene, "run.dt");
+  if (!n || !dt || !n->is_number() || !dt->is_number()) return NAN;
+  auto number = [&](const std::string& path, double fallback) {
+    const nlohmann::json* v = find_path(scene, path);
+    return v && v->is_number() ? v->get<double>() : fallback;
+  };
+  // Preparation steps (the engine's defaults when the scene has no preparation object).
+  const double prepare = number("particles.preparation.grow_steps", 20000) + number("particles.preparation.relax_steps", 5000);
+  double strain = number("run.transient_strain", 0) + number("run.measure_strain", 0);
+  strain += number("protocol.startup_max_strain", 0) * 0.5;  // fixed normal stress: the start-up, typically half its cap
+  const double rate = number("protocol.shear_rate", number("protocol.initial_shear_rate", NAN));
+  if (!(rate > 0)) return NAN;
+  return n->get<double>() * (prepare + strain / (rate * dt->get<double>()));
+}
+
 EngineFeatures probe_engine(const std::string& executable) {
   const std::string help = capture_output(executable, {"run", "--help"});
   EngineFeatures f;
@@ -229,7 +246,11 @@ void Scheduler::handle_exit(Running& r, const ExitStatus& status) {
   if ((status.exited() && status.code == 0) || interrupted) {
     if (ingest_if_complete(r.job, dir, why)) {  // interrupted: it may have finished just before the signal
       ++report_.finished;
-      if (!r.resumed) job_seconds_.push_back(seconds);
+      const auto w = work_.find(id);
+      if (!r.resumed && w != work_.end() && std::isfinite(w->second)) {
+        finished_work_ += w->second;
+        finished_seconds_ += seconds;
+      }
       return;
     }
   }
@@ -316,35 +337,42 @@ void Scheduler::reap() {
 }
 
 std::string Scheduler::eta_text() const {
+  // Particle-steps per second of one job slot: from the fresh runs that finished here, else
+  // from the running jobs' progress files.
   const double now = monotonic_seconds();
-  double mean = NAN;
-  if (!job_seconds_.empty()) {
-    mean = 0;
-    for (double s : job_seconds_) mean += s;
-    mean /= static_cast<double>(job_seconds_.size());
-  }
-  // Running jobs: their own estimate (the progress file) when they write one.
-  double remaining = 0, estimated_total = 0;
-  int estimated = 0;
+  double speed = finished_seconds_ > 0 ? finished_work_ / finished_seconds_ : NAN;
+  double remaining = 0;
   bool known = true;
+  std::vector<std::pair<double, const Running*>> pending_estimate;
+  double progress_speed = 0;
+  int progress_jobs = 0;
   for (const auto& [pid, r] : running_) {
-    const double elapsed = now - r.started;
     const auto progress = read_progress(store_.job_dir(r.job.id) + "/" + job_files::progress);
-    if (progress && progress->contains("eta_seconds") && (*progress)["eta_seconds"].is_number()) {
-      const double eta = (*progress)["eta_seconds"].get<double>();
-      remaining += eta;
-      estimated_total += elapsed + eta;
-      ++estimated;
-    } else if (std::isfinite(mean)) {
-      remaining += std::max(0.0, mean - elapsed);
+    const auto w = work_.find(r.job.id);
+    const double work = w == work_.end() ? NAN : w->second;
+    if (progress && (*progress)["eta_seconds"].is_number() && (*progress)["eta_seconds"].get<double>() >= 0) {
+      remaining += (*progress)["eta_seconds"].get<double>();
+      if ((*progress)["steps_per_second"].is_number() && std::isfinite(work)) {
+        const nlohmann::json* n = find_path(store_.job_scene(r.job.id), "particles.count");
+        if (n && n->is_number()) {
+          progress_speed += (*progress)["steps_per_second"].get<double>() * n->get<double>();
+          ++progress_jobs;
+        }
+      }
     } else {
-      known = false;
+      pending_estimate.emplace_back(work, &r);
     }
   }
-  if (!std::isfinite(mean) && estimated > 0) mean = estimated_total / estimated;
-  if (!queue_.empty()) {
-    if (!std::isfinite(mean)) known = false;
-    else remaining += mean * static_cast<double>(queue_.size());
+  if (!std::isfinite(speed) && progress_jobs > 0) speed = progress_speed / progress_jobs;
+  if (!std::isfinite(speed)) return "?";
+  for (const auto& [work, r] : pending_estimate) {
+    if (!std::isfinite(work)) known = false;
+    else remaining += std::max(0.0, work / speed - (now - r->started));
+  }
+  for (const std::string& id : queue_) {
+    const auto w = work_.find(id);
+    if (w == work_.end() || !std::isfinite(w->second)) known = false;
+    else remaining += w->second / speed;
   }
   if (!known) return "?";
   return duration_text(remaining / std::max(1, opt_.concurrent_jobs));
@@ -370,6 +398,11 @@ RunReport Scheduler::run() {
 
   const std::vector<JobRow> unfinished = store_.unfinished_jobs(spec_.name);
   for (const JobRow& row : unfinished) unfinished_[row.id] = row;
+  {
+    std::map<std::string, double> point_work;
+    for (const auto& [sp, scene] : store_.unfinished_state_points(spec_.name)) point_work[sp] = expected_work(scene);
+    for (const JobRow& row : unfinished) work_[row.id] = point_work.count(row.state_point_id) ? point_work[row.state_point_id] : NAN;
+  }
   const Recovery first = recover_stale();
   for (const JobRow& row : unfinished) {
     const auto it = unfinished_.find(row.id);

@@ -24,6 +24,10 @@ struct EngineFeatures {
 };
 EngineFeatures probe_engine(const std::string& executable);
 
+// Expected cost of a job in particle-steps (preparation plus the strain it will run at its
+// imposed or initial shear rate), for the ETA; NaN when the scene does not say.
+double expected_work(const nlohmann::json& scene);
+
 struct ResourceOverrides {  // from the command line
   std::optional<int> concurrent_jobs, threads_per_job, max_attempts;
 };
@@ -94,7 +98,8 @@ class Scheduler {
   std::map<pid_t, Running> running_;
   std::map<std::string, JobRow> unfinished_;  // this campaign's jobs not done, by id
   std::vector<std::string> queue_;            // ids to start, front first
-  std::vector<double> job_seconds_;           // wall time of runs that finished this session
+  std::map<std::string, double> work_;        // expected_work of each unfinished job
+  double finished_work_ = 0, finished_seconds_ = 0;  // of the fresh runs that finished here
   RunReport report_;
   int stop_signal_ = 0;
   double last_progress_ = -1e9;

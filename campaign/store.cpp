@@ -309,6 +309,17 @@ std::vector<JobRow> Store::unfinished_jobs(const std::string& campaign) {
   return out;
 }
 
+std::map<std::string, nlohmann::json> Store::unfinished_state_points(const std::string& campaign) {
+  std::map<std::string, nlohmann::json> out;
+  Statement st = db_.prepare(
+      "SELECT state_point_id, scene FROM state_points WHERE state_point_id IN "
+      "(SELECT j.state_point_id FROM campaign_jobs c JOIN jobs j ON j.job_id = c.job_id "
+      "WHERE c.campaign = ? AND j.state != 'done')");
+  st.bind(1, campaign);
+  while (st.step()) out[st.text(0)] = nlohmann::json::parse(st.text(1));
+  return out;
+}
+
 std::optional<JobRow> Store::job(const std::string& id) {
   Statement st = db_.prepare(std::string("SELECT ") + kJobColumns +
                              " FROM jobs j JOIN state_points sp ON sp.state_point_id = j.state_point_id "

@@ -84,6 +84,8 @@ class Store {
   // Jobs of the campaign that are not done, in run order.
   std::vector<JobRow> unfinished_jobs(const std::string& campaign);
   std::optional<JobRow> job(const std::string& id);
+  // The scene (without seed) of each state point of a campaign's unfinished jobs.
+  std::map<std::string, nlohmann::json> unfinished_state_points(const std::string& campaign);
   // The identity scene of a job (its state point's scene with its seed).
   nlohmann::json job_scene(const std::string& id);
 

@@ -209,8 +209,12 @@ TEST(CampaignStore, StatusStaysOnIndexesAndIsFastAtAHundredThousandJobs) {
     Statement st = store.db().prepare("EXPLAIN QUERY PLAN " + sql);
     while (st.step()) {
       const std::string step = st.text(3);  // "SCAN jobs USING COVERING INDEX ...", "SEARCH j USING INDEX ..."
-      if (step.rfind("SCAN", 0) == 0) EXPECT_NE(step.find("USING COVERING INDEX"), std::string::npos) << sql << ": " << step;
-      if (step.rfind("SEARCH", 0) == 0) EXPECT_NE(step.find("INDEX"), std::string::npos) << sql << ": " << step;
+      if (step.rfind("SCAN", 0) == 0) {
+        EXPECT_NE(step.find("USING COVERING INDEX"), std::string::npos) << sql << ": " << step;
+      }
+      if (step.rfind("SEARCH", 0) == 0) {
+        EXPECT_NE(step.find("INDEX"), std::string::npos) << sql << ": " << step;
+      }
     }
   }
 
