@@ -8,6 +8,7 @@ add_library(grains_engine
   integrate/velocity_verlet.cpp
   observables/stress.cpp
   observables/contact_number.cpp
+  observables/energy_audit.cpp
   protocols/protocol.cpp
   protocols/fixed_normal_stress.cpp
   protocols/fixed_shear_stress.cpp

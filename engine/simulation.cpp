@@ -23,13 +23,21 @@ Simulation::Simulation(const Scene& scene)
     lp.h_min = scene.lubrication->h_min;
     lp.h_max = scene.lubrication->h_max;
     lp.scheme = scene.lubrication->scheme == "implicit" ? LubricationParams::Scheme::Implicit
-                : scene.lubrication->scheme == "pairwise" ? LubricationParams::Scheme::Pairwise
-                                                            : LubricationParams::Scheme::Explicit;
+                                                        : LubricationParams::Scheme::Explicit;
     lp.tolerance = scene.lubrication->tolerance;
     lp.stokes_drag = scene.lubrication->stokes_drag;
     lubrication_ = std::make_unique<SqueezeLubrication>(lp);
   }
+  if (scene.observables.energy_balance) audit_ = std::make_unique<EnergyAudit>();
   configure_neighbors();
+}
+
+void Simulation::begin_energy_audit() {
+  if (audit_) audit_->begin(EnergyAudit::energy(particles_, box_, neighbors_, law_));
+}
+
+nlohmann::json Simulation::energy_audit_report() const {
+  return audit_ ? audit_->report(EnergyAudit::energy(particles_, box_, neighbors_, law_)) : nlohmann::json();
 }
 
 void Simulation::configure_neighbors() {
@@ -63,9 +71,16 @@ void Simulation::initialise() {
 }
 
 void Simulation::compute_forces(bool with_stress) {
-  contact_forces_.compute(particles_, box_, neighbors_, law_, scene_.run.dt, threads_, with_stress, stats_);
-  if (lubrication_ && lubrication_->params().scheme == LubricationParams::Scheme::Explicit)
+  if (audit_) {
+    audit_->contact_forces(particles_, box_, neighbors_, law_, scene_.run.dt, stats_);
+    with_stress = true;
+  } else {
+    contact_forces_.compute(particles_, box_, neighbors_, law_, scene_.run.dt, threads_, with_stress, stats_);
+  }
+  if (lubrication_ && lubrication_->params().scheme == LubricationParams::Scheme::Explicit) {
     lubrication_->add_forces(particles_, box_, neighbors_, with_stress, lub_stats_);
+    if (audit_) audit_->add_lubrication_dissipation(lub_stats_.dissipation * scene_.run.dt);
+  }
   stress_valid_ = with_stress;
   if (!(stats_.max_overlap_ratio <= kMaxOverlapRatio)) {
     std::ostringstream s;
@@ -100,18 +115,16 @@ void Simulation::unstable(const std::string& cause) const {
   throw InstabilityError(s.str());
 }
 
-void Simulation::lubricate(double h, bool first_half, bool with_stress) {
+void Simulation::lubricate(double h, bool with_stress) {
   if (!lubrication_) return;
   switch (lubrication_->params().scheme) {
     case LubricationParams::Scheme::Implicit:
       lubrication_->implicit_update(particles_, box_, neighbors_, h, with_stress, lub_stats_);
       break;
-    case LubricationParams::Scheme::Pairwise:
-      lubrication_->pairwise_update(particles_, box_, neighbors_, h, first_half, with_stress, lub_stats_);
-      break;
     case LubricationParams::Scheme::Explicit:
-      break;  // part of compute_forces
+      return;  // part of compute_forces
   }
+  if (audit_) audit_->add_lubrication_dissipation(lub_stats_.dissipation);
 }
 
 void Simulation::step(bool with_stress) {
@@ -120,7 +133,7 @@ void Simulation::step(bool with_stress) {
   // (M + dt/2 R) v' = M v + dt/2 F, so the drift moves with the lubricated velocity (exact
   // for the overdamped balance R v = F).
   kick(particles_, 0.5 * dt, threads_);
-  lubricate(0.5 * dt, true, false);
+  lubricate(0.5 * dt, audit_ != nullptr);
   box_.advance(dt);
   neighbors_.add_strain(box_.shear_rate * dt);
   const DriftResult dr = drift(particles_, box_, dt, threads_);
@@ -129,18 +142,23 @@ void Simulation::step(bool with_stress) {
   strain_ += box_.shear_rate * dt;
   if (!dr.finite) unstable("a position or velocity is no longer finite");
   const bool protocol_stress = protocol_->needs_stress_every_step();
-  const bool stress = with_stress || protocol_stress;
+  const bool stress = with_stress || protocol_stress || audit_;
   if (neighbors_.needs_rebuild(dr.max_displacement, box_)) neighbors_.build(particles_, box_, threads_);
   compute_forces(stress);
   kick(particles_, 0.5 * dt, threads_);
-  lubricate(0.5 * dt, false, stress);
+  lubricate(0.5 * dt, stress);
+  Tensor3 virial = stats_.virial;
+  if (lubrication_)
+    for (int c = 0; c < 9; ++c) virial[c] += lub_stats_.virial[c];
+  if (audit_) audit_->add_boundary_work(particles_, box_, virial, dt);
+  const double ly_before = box_.ly;
   if (protocol_stress) {
-    StressTensor s = pair_stress(stats_.virial, box_.volume());
-    if (lubrication_) s += pair_stress(lub_stats_.virial, box_.volume());
+    const StressTensor s = pair_stress(virial, box_.volume());
     protocol_->update(particles_, box_, &s, dt);
   } else {
     protocol_->update(particles_, box_, nullptr, dt);
   }
+  if (audit_) audit_->add_volume_work(box_.ly / ly_before, virial, particles_, box_);
 }
 
 void Simulation::save_state(BinaryWriter& w) const {
@@ -165,6 +183,7 @@ void Simulation::save_state(BinaryWriter& w) const {
   w.put(stats_.max_overlap_ratio);
   w.put(stress_valid_);
   w.put(lub_stats_);
+  w.put(audit_ ? audit_->totals() : EnergyAudit::Totals{});
   w.put_string(protocol_->state().dump());
 }
 
@@ -195,6 +214,8 @@ void Simulation::load_state(BinaryReader& r) {
   stats_.max_overlap_ratio = r.get<double>();
   stress_valid_ = r.get<bool>();
   lub_stats_ = r.get<LubricationStepStats>();
+  const auto totals = r.get<EnergyAudit::Totals>();
+  if (audit_) audit_->restore(totals);
   protocol_->restore(nlohmann::json::parse(r.get_string()));
 }
 
@@ -211,6 +232,7 @@ Sample Simulation::sample() {
   s.energy = kinetic_energy(particles_, box_);
   s.ly = box_.ly;
   s.shear_rate = box_.shear_rate;
+  s.max_overlap_ratio = stats_.max_overlap_ratio;
   return s;
 }
 

@@ -2,7 +2,7 @@
 // One realisation: the parts a scene names, assembled, and the time step that drives them.
 // Step: kick(dt/2), box advance, drift, neighbour rebuild when the skin could be crossed,
 // contact forces (with the stress only when someone asks; explicit lubrication here too),
-// kick(dt/2), the protocol. Wet scenes with the implicit or pairwise scheme follow each half
+// kick(dt/2), the protocol. Wet scenes with the implicit scheme follow each half
 // kick by a half step of lubrication acting on the velocities.
 #include <memory>
 
@@ -12,6 +12,7 @@
 #include "lubrication/squeeze_lubrication.hpp"
 #include "neighbor/neighbor_list.hpp"
 #include "observables/contact_number.hpp"
+#include "observables/energy_audit.hpp"
 #include "observables/stress.hpp"
 #include "protocols/protocol.hpp"
 #include "scene/scene.hpp"
@@ -36,6 +37,7 @@ struct Sample {
   ContactNumber z;
   KineticEnergy energy;
   double ly = 0, shear_rate = 0;
+  double max_overlap_ratio = 0;  // deepest overlap / smaller radius at this step
   double cpu_seconds = 0;  // CPU time the run had spent when this sample was taken (runner)
 };
 
@@ -79,6 +81,10 @@ class Simulation {
   double strain() const { return strain_; }
   const ContactStepStats& last_contact_stats() const { return stats_; }
   bool wet() const { return lubrication_ != nullptr; }
+  // Energy balance (scene observables.energy_balance): start the window now / report it.
+  bool audited() const { return audit_ != nullptr; }
+  void begin_energy_audit();
+  nlohmann::json energy_audit_report() const;
   const LubricationStepStats& last_lubrication_stats() const { return lub_stats_; }
   double solid_volume() const { return solid_volume_; }
 
@@ -90,7 +96,7 @@ class Simulation {
  private:
   void initialise();
   void configure_neighbors();
-  void lubricate(double h, bool first_half, bool with_stress);  // implicit/pairwise lubrication over h
+  void lubricate(double h, bool with_stress);  // implicit lubrication of the velocities over h
   void compute_forces(bool with_stress);
   [[noreturn]] void unstable(const std::string& cause) const;
 
@@ -104,6 +110,7 @@ class Simulation {
   ContactCounter contact_counter_;
   std::unique_ptr<Protocol> protocol_;
   std::unique_ptr<SqueezeLubrication> lubrication_;  // null for a dry scene
+  std::unique_ptr<EnergyAudit> audit_;               // null unless the scene asks
   ContactStepStats stats_;
   LubricationStepStats lub_stats_;
   bool stress_valid_ = false;

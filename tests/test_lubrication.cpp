@@ -41,16 +41,15 @@ SqueezeRun squeeze(LubricationParams::Scheme scheme, double dt, double force, do
     out.h.push_back(h);
     if (h < 2e-3 || t > 1e4) break;
     // The engine's step: half kick, half lubrication, drift, half kick, half lubrication.
-    auto half = [&](bool first) {
+    auto half = [&]() {
       for (int i = 0; i < 2; ++i) p.force[i] = Vec3{i == 0 ? force : -force, 0, 0};
       if (scheme == LubricationParams::Scheme::Explicit) lub.add_forces(p, box, list, false, stats);
       for (int i = 0; i < 2; ++i) p.body[i].vx += 0.5 * dt * p.force[i].x * p.body[i].inv_mass;
       if (scheme == LubricationParams::Scheme::Implicit) lub.implicit_update(p, box, list, 0.5 * dt, false, stats);
-      if (scheme == LubricationParams::Scheme::Pairwise) lub.pairwise_update(p, box, list, 0.5 * dt, first, false, stats);
     };
-    half(true);
+    half();
     for (int i = 0; i < 2; ++i) p.body[i].x += dt * p.body[i].vx;
-    half(false);
+    half();
     t += dt;
   }
   return out;
@@ -71,10 +70,6 @@ void expect_squeeze_law(const SqueezeRun& r, double force, double eta) {
 TEST(Lubrication, ImplicitSqueezeFollowsTheAnalyticLawAtTheDryTimeStep) {
   // dt = 0.01 is far beyond the explicit limit near contact (2 m_eff h / kappa ~ 2e-3 at h = 2e-3).
   expect_squeeze_law(squeeze(LubricationParams::Scheme::Implicit, 0.01, 0.05, 1.0), 0.05, 1.0);
-}
-
-TEST(Lubrication, PairwiseSqueezeFollowsTheAnalyticLaw) {
-  expect_squeeze_law(squeeze(LubricationParams::Scheme::Pairwise, 0.01, 0.05, 1.0), 0.05, 1.0);
 }
 
 TEST(Lubrication, ExplicitSqueezeFollowsTheAnalyticLawBelowItsLimit) {

@@ -57,6 +57,7 @@ void SqueezeLubrication::add_forces(ParticleState& p, const LeesEdwardsBox& box,
     const Vec3 f = (-c_[k] * w) * n;
     p.force[li_[k]] += f;
     p.force[lj_[k]] -= f;
+    stats.dissipation += c_[k] * w * w;  // a power here: the caller multiplies by dt
     if (with_stress) {
       const double dd[3] = {d_[k].x, d_[k].y, d_[k].z}, ff[3] = {f.x, f.y, f.z};
       for (int r = 0; r < 3; ++r)
@@ -170,64 +171,27 @@ void SqueezeLubrication::implicit_update(ParticleState& p, const LeesEdwardsBox&
   stats.residual = res;
 
   // The lubrication force that acted, for the stress: F_i = -c (n . (v'_i - v'_j + shift)) n.
-  if (with_stress)
-    for (std::size_t k = 0; k < li_.size(); ++k) {
-      const std::size_t i = 3 * static_cast<std::size_t>(li_[k]), j = 3 * static_cast<std::size_t>(lj_[k]);
-      const Vec3& nn = n_[k];
-      const double w = nn.x * (x_[i] - x_[j]) + nn.y * (x_[i + 1] - x_[j + 1]) + nn.z * (x_[i + 2] - x_[j + 2]) + shift_[k];
+  for (std::size_t k = 0; k < li_.size(); ++k) {
+    const std::size_t i = 3 * static_cast<std::size_t>(li_[k]), j = 3 * static_cast<std::size_t>(lj_[k]);
+    const Vec3& nn = n_[k];
+    const double w = nn.x * (x_[i] - x_[j]) + nn.y * (x_[i + 1] - x_[j + 1]) + nn.z * (x_[i + 2] - x_[j + 2]) + shift_[k];
+    stats.dissipation += dt * c_[k] * w * w;
+    if (with_stress) {
       const Vec3 f = (-c_[k] * w) * nn;
       const double dd[3] = {d_[k].x, d_[k].y, d_[k].z}, ff[3] = {f.x, f.y, f.z};
       for (int r = 0; r < 3; ++r)
         for (int c = 0; c < 3; ++c) stats.virial[3 * r + c] += dd[r] * ff[c];
     }
+  }
   for (std::size_t i = 0; i < n; ++i) {
     Body& q = p.body[i];
+    // Backward Euler also removes (1/2) m |v' - v|^2: dissipation of the scheme.
+    const double dx = x_[3 * i] - q.vx, dy = x_[3 * i + 1] - q.vy, dz = x_[3 * i + 2] - q.vz;
+    stats.dissipation += 0.5 * q.mass * (dx * dx + dy * dy + dz * dz);
     q.vx = x_[3 * i];
     q.vy = x_[3 * i + 1];
     q.vz = x_[3 * i + 2];
   }
-}
-
-void SqueezeLubrication::pairwise_update(ParticleState& p, const LeesEdwardsBox& box, const NeighborList& list,
-                                         double dt, bool forward, bool with_stress, LubricationStepStats& stats) {
-  collect(p, box, list);
-  stats = LubricationStepStats{};
-  stats.pairs = static_cast<long>(li_.size());
-  const std::size_t np = li_.size();
-  // Impulse per pair over the sweep: the force that acted is impulse / dt.
-  impulse_.assign(np, 0.0);
-  auto relax = [&](std::size_t k, double h) {
-    Body& a = p.body[li_[k]];
-    Body& b = p.body[lj_[k]];
-    const Vec3& n = n_[k];
-    const double w = n.x * (a.vx - b.vx) + n.y * (a.vy - b.vy) + n.z * (a.vz - b.vz) + shift_[k];
-    const double meff = a.mass * b.mass / (a.mass + b.mass);
-    const double g = h * c_[k] / meff;
-    const double j = -meff * w * g / (1.0 + g);  // two-body backward Euler: w' = w / (1 + g)
-    a.vx += j * a.inv_mass * n.x; a.vy += j * a.inv_mass * n.y; a.vz += j * a.inv_mass * n.z;
-    b.vx -= j * b.inv_mass * n.x; b.vy -= j * b.inv_mass * n.y; b.vz -= j * b.inv_mass * n.z;
-    impulse_[k] += j;
-  };
-  if (forward)
-    for (std::size_t k = 0; k < np; ++k) relax(k, dt);
-  else
-    for (std::size_t k = np; k-- > 0;) relax(k, dt);
-  if (p_.stokes_drag)
-    for (std::size_t i = 0; i < p.size(); ++i) {
-      Body& q = p.body[i];
-      const double g = dt * 6.0 * std::numbers::pi * p_.viscosity * q.radius * q.inv_mass;
-      const double ux = box.shear_rate * q.y;
-      q.vx = ux + (q.vx - ux) / (1 + g);
-      q.vy /= 1 + g;
-      q.vz /= 1 + g;
-    }
-  if (with_stress)
-    for (std::size_t k = 0; k < np; ++k) {
-      const Vec3 f = (impulse_[k] / dt) * n_[k];
-      const double dd[3] = {d_[k].x, d_[k].y, d_[k].z}, ff[3] = {f.x, f.y, f.z};
-      for (int r = 0; r < 3; ++r)
-        for (int c = 0; c < 3; ++c) stats.virial[3 * r + c] += dd[r] * ff[c];
-    }
 }
 
 }  // namespace grains

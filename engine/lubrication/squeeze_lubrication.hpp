@@ -11,11 +11,10 @@
 // semi-definite) resistance of the pairs in range and b carries the Lees-Edwards velocity
 // jumps; solved matrix-free by conjugate gradients with a 3x3 block-Jacobi preconditioner,
 // warm-started from v. It is stable at any dt and reaches the overdamped balance R v = F in
-// one step. The pairwise scheme (Shardlow's splitting for dissipative pair forces) instead
-// solves each pair's two-body backward-Euler update exactly, one pair after another, sweeping
-// forward in the first half step and backward in the second: also unconditionally stable and
-// dissipative, one pass over the pairs per half step, but it only approximates the joint
-// implicit solution where a particle has several stiff neighbours. The explicit scheme is kept for comparison.
+// one step. The explicit scheme is kept for comparison. (A sequential pairwise scheme —
+// exact two-body updates swept over the pairs, Shardlow's splitting — was tried and dropped:
+// one sweep is far from the joint solution in dense stiff clusters, e.g. a shear stress 360x
+// too small at St = 1e-4, phi = 0.58; see docs/stability.md.)
 #include <cstdint>
 #include <vector>
 
@@ -29,7 +28,7 @@
 namespace grains {
 
 struct LubricationParams {
-  enum class Scheme { Implicit, Pairwise, Explicit };
+  enum class Scheme { Implicit, Explicit };
   double viscosity = 1.0;  // eta, in units of k tau_I / a^2 (so eta = tau_V / tau_I)
   double h_min = 1e-3;
   double h_max = 0.05;
@@ -44,6 +43,7 @@ struct LubricationStepStats {
   long pairs = 0;     // pairs in range
   int iterations = 0; // CG iterations of the implicit solve
   double residual = 0;
+  double dissipation = 0;  // energy the lubrication dissipated in this call (c w^2 h)
 };
 
 class SqueezeLubrication {
@@ -62,11 +62,6 @@ class SqueezeLubrication {
   void implicit_update(ParticleState& p, const LeesEdwardsBox& box, const NeighborList& list, double dt,
                        bool with_stress, LubricationStepStats& stats);
 
-  // Pairwise scheme: one sweep (forward or backward through the pairs) of exact two-body
-  // implicit updates over dt; the engine alternates the direction between half steps.
-  void pairwise_update(ParticleState& p, const LeesEdwardsBox& box, const NeighborList& list, double dt,
-                       bool forward, bool with_stress, LubricationStepStats& stats);
-
   // Largest explicit time step that is stable for a pair at h_min (tightest pair of the scene).
   static double explicit_time_step_limit(const LubricationParams& p, double r_min, double density);
 
@@ -79,7 +74,6 @@ class SqueezeLubrication {
   std::vector<std::int32_t> li_, lj_;
   std::vector<Vec3> n_, d_;
   std::vector<double> c_, shift_;  // kappa/h; n . (Lees-Edwards velocity shift of j's image)
-  std::vector<double> impulse_;    // pairwise scheme: normal impulse per pair this step
   // Solver work vectors (kept between steps: no allocation in the step loop).
   Eigen::VectorXd mass_, drag_, x_, b_, r_, z_, q_, s_;
   std::vector<Eigen::Matrix3d> block_inv_;

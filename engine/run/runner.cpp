@@ -124,6 +124,7 @@ void Runner::update_phase() {
     st_.phase = static_cast<int>(Phase::Measure);
     st_.measure_start = sim_.strain();
     sim_.protocol().begin_measurement();
+    sim_.begin_energy_audit();
   }
 }
 
@@ -219,8 +220,13 @@ nlohmann::json Runner::summary() const {
                           {"pairs_last_step", sim_.last_lubrication_stats().pairs},
                           {"solver_iterations_last_step", sim_.last_lubrication_stats().iterations}};
   out["outcome"] = outcome_name(outcome_);
+  out["warnings"] = scene_warnings(scene_);
+  double max_overlap = 0;
+  for (const Sample& x : samples_) max_overlap = std::max(max_overlap, x.max_overlap_ratio);
+  out["max_overlap_ratio"] = max_overlap;
   out["protocol"] = scene_.protocol.name;
   if (nlohmann::json r = sim_.protocol().report(); !r.is_null()) out["set_point"] = r;
+  if (sim_.audited()) out["energy_balance"] = sim_.energy_audit_report();
   out["measure_start_strain"] = st_.measure_start;
   out["measured_strain"] = samples_.empty() ? 0.0 : samples_.back().strain - st_.measure_start;
   out["n_particles"] = scene_.particles.count;
@@ -244,10 +250,8 @@ nlohmann::json Runner::summary() const {
 nlohmann::json Runner::run() {
   session_wall_start_ = wall_seconds();
   session_cpu_start_ = cpu_seconds();
-  const TimeStepLimits lim = contact_time_step_limits(scene_);
-  if (scene_.run.dt > lim.recommended && opt_.progress)
-    std::cerr << "[grains] warning: dt = " << scene_.run.dt << " is above the recommended " << lim.recommended
-              << " (contact time / 50) for the stiffest contact; results may depend on dt\n";
+  if (opt_.progress)
+    for (const std::string& w : scene_warnings(scene_)) std::cerr << "[grains] warning: " << w << "\n";
   if (!opt_.out_dir.empty()) {
     std::filesystem::create_directories(opt_.out_dir);
     write_file_atomically(opt_.out_dir + "/scene.json", scene_.json.dump(2) + "\n");

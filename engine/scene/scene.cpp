@@ -70,6 +70,36 @@ double explicit_lubrication_time_step_limit(const Scene& s) {
   return 2.0 * (0.5 * m) * s.lubrication->h_min / kappa;
 }
 
+std::vector<std::string> scene_warnings(const Scene& s) {
+  std::vector<std::string> w;
+  const TimeStepLimits lim = contact_time_step_limits(s);
+  std::ostringstream o;
+  if (s.run.dt > lim.recommended) {
+    o << "scene.run.dt: " << s.run.dt << " is above the recommended " << lim.recommended
+      << " (contact time " << lim.contact_time << " / 50) for the stiffest contact; results may depend on dt";
+    w.push_back(o.str());
+    o.str("");
+  }
+  if (s.lubrication) {
+    const double st = s.protocol.shear_rate / s.lubrication->viscosity;
+    if (st > 0.1) {
+      o << "scene.lubrication.viscosity: the Stokes number gdot_d / eta = " << st
+        << " is not small; the flow is not in the viscous limit";
+      w.push_back(o.str());
+      o.str("");
+    }
+    if (s.lubrication->scheme == "explicit") {
+      const double limit = explicit_lubrication_time_step_limit(s);
+      if (s.run.dt > 0.25 * limit) {
+        o << "scene.run.dt: " << s.run.dt << " is within a factor 4 of the explicit lubrication limit " << limit
+          << " for one pair; a particle squeezed by several neighbours is unstable sooner";
+        w.push_back(o.str());
+      }
+    }
+  }
+  return w;
+}
+
 namespace {
 
 void check(bool ok, const std::string& field, const std::string& msg) {
@@ -169,6 +199,7 @@ Scene load_scene(const nlohmann::json& input) {
           "target_quantities and max_strain need target_relative_error; allowed: set target_relative_error too");
   }
   s.threads = doc["threads"].get<int>();
+  if (doc.contains("observables")) s.observables.energy_balance = doc["observables"]["energy_balance"].get<bool>();
   if (doc.contains("lubrication")) {
     const auto& jl = doc["lubrication"];
     Scene::Lubrication l;
@@ -195,6 +226,13 @@ Scene load_scene(const nlohmann::json& input) {
         "sums to " + fmt(fsum) + "; allowed: fractions that sum to 1");
   check(s.particles.initial_phi < s.protocol.phi || s.particles.grow_steps == 0, "scene.particles.preparation.initial_phi",
         "got " + fmt(s.particles.initial_phi) + "; allowed: below the target phi " + fmt(s.protocol.phi));
+  // The time step first: everything else is measured in steps.
+  const TimeStepLimits lim = contact_time_step_limits(s);
+  check(s.run.dt <= lim.contact_time / 10, "scene.run.dt",
+        "got " + fmt(s.run.dt) + ": a collision of the stiffest pair lasts " + fmt(lim.contact_time) +
+            ", fewer than 10 steps (the explicit stability limit is " + fmt(lim.critical) +
+            "; beyond t_c/10 the energy balance fails by more than 10%); allowed: dt <= " + fmt(lim.contact_time / 10) +
+            ", recommended <= " + fmt(lim.recommended));
   const std::string rate_field = s.protocol.type == ProtocolType::FixedShearStress ? "initial_shear_rate" : "shear_rate";
   check(s.protocol.shear_rate > 0, "scene.protocol." + rate_field,
         "got 0; allowed: > 0 for a sheared run (strain windows need shear)");
@@ -210,12 +248,6 @@ Scene load_scene(const nlohmann::json& input) {
           "the box side L_" + std::string(1, "xyz"[d]) + " = " + fmt(L[d]) + " is too small for the minimum image (needs > " +
               fmt(need) + " = 2 (2 r_max + skin)); allowed: more particles or a different box.aspect");
   }
-
-  const TimeStepLimits lim = contact_time_step_limits(s);
-  check(s.run.dt < lim.critical, "scene.run.dt",
-        "got " + fmt(s.run.dt) + ", at or above the stability limit " + fmt(lim.critical) +
-            " of the stiffest contact (contact time " + fmt(lim.contact_time) + "); allowed: dt < " +
-            fmt(lim.critical) + ", recommended <= " + fmt(lim.recommended));
 
   if (s.lubrication && s.lubrication->scheme == "explicit") {
     const double limit = explicit_lubrication_time_step_limit(s);

@@ -58,11 +58,15 @@ struct Scene {
 
   struct Lubrication {
     double viscosity = 1.0, h_min = 1e-3, h_max = 0.05;
-    std::string scheme = "implicit";  // implicit | pairwise | explicit
+    std::string scheme = "implicit";  // implicit | explicit
     double tolerance = 1e-8;
     bool stokes_drag = false;
   };
   std::optional<Lubrication> lubrication;  // absent: dry
+
+  struct Observables {
+    bool energy_balance = false;
+  } observables;
 
   int threads = 1;
 
@@ -87,6 +91,11 @@ struct TimeStepLimits {
   double recommended;   // contact_time / 50
 };
 TimeStepLimits contact_time_step_limits(const Scene& scene);
+
+// Things that are allowed but doubtful (dt above the accuracy guideline, a wet scene far from
+// the viscous limit, ...), each naming the field; the runner prints them and the summary
+// keeps them.
+std::vector<std::string> scene_warnings(const Scene& scene);
 
 // Explicit lubrication: the largest stable dt for the stiffest pair at h_min.
 double explicit_lubrication_time_step_limit(const Scene& scene);
