@@ -132,11 +132,16 @@ void Simulation::step(bool with_stress) {
   // Velocity Verlet; wet scenes make each half kick semi-implicit in the lubrication,
   // (M + dt/2 R) v' = M v + dt/2 F, so the drift moves with the lubricated velocity (exact
   // for the overdamped balance R v = F).
-  kick(particles_, 0.5 * dt, threads_);
-  lubricate(0.5 * dt, audit_ != nullptr);
+  // Dry scenes do the first half kick in the drift's pass (kick_drift: the same bits, one pass).
+  const bool fused_kick = !lubrication_;
+  if (!fused_kick) {
+    kick(particles_, 0.5 * dt, threads_);
+    lubricate(0.5 * dt, audit_ != nullptr);
+  }
   box_.advance(dt);
   neighbors_.add_strain(box_.shear_rate * dt);
-  const DriftResult dr = drift(particles_, box_, dt, threads_);
+  const DriftResult dr = fused_kick ? kick_drift(particles_, box_, 0.5 * dt, dt, threads_)
+                                    : drift(particles_, box_, dt, threads_);
   ++step_;
   time_ += dt;
   strain_ += box_.shear_rate * dt;

@@ -3,8 +3,124 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <iostream>
+#include <limits>
+#include <string>
+
+#include "core/error.hpp"
 
 namespace grains {
+
+using pair_loop::Accum;
+using pair_loop::Params;
+using pair_loop::Range;
+using pair_loop::Wrench;
+
+namespace {
+
+// The scalar kernel: pairs [from, r.end) through hookean_contact(). Same operations as the
+// AVX-512 kernel, pair for pair.
+template <bool kStress, bool kSpill>
+void scalar_pairs(const Params& P, const HookeanContact& law, const Range& r, std::size_t from, Accum& acc) {
+  const Body* __restrict body = r.body;
+  Wrench* __restrict w = r.wrench;
+  Vec3* __restrict hist = r.history;
+  for (std::size_t k = from; k < r.end; ++k) {
+    const std::int32_t i = r.pair_i[k], j = r.pair_j[k];
+    const Body& a = body[i];
+    const Body& b = body[j];
+    Vec3 d{a.x - b.x, a.y - b.y, a.z - b.z};
+    Vec3 v{a.vx - b.vx, a.vy - b.vy, a.vz - b.vz};
+    // Lees-Edwards minimum image (LeesEdwardsBox::minimum_image, inlined; for a listed pair
+    // rounding d.x * (1/L) picks the same image as d.x / L).
+    if (d.y > P.half_ly) {
+      d.y -= P.ly; d.x -= P.offset; v.x -= P.jump;
+    } else if (d.y < -P.half_ly) {
+      d.y += P.ly; d.x += P.offset; v.x += P.jump;
+    }
+    d.x -= P.lx * pair_loop::round_nearest(d.x * P.inv_lx);
+    d.z -= P.lz * pair_loop::round_nearest(d.z * P.inv_lz);
+    const double r2 = dot(d, d);
+    ContactForce cf;
+    if (!hookean_contact(law, P.dt, d, r2, v, a.spin(), b.spin(), a.radius, b.radius, a.mass, b.mass, hist[k], cf))
+      continue;
+    Wrench& wi = w[i];
+    wi.fx += cf.force.x; wi.fy += cf.force.y; wi.fz += cf.force.z;
+    wi.tx += cf.torque_i.x; wi.ty += cf.torque_i.y; wi.tz += cf.torque_i.z;
+    Wrench& wj = w[kSpill ? r.dest_j[k] : j];
+    wj.fx -= cf.force.x; wj.fy -= cf.force.y; wj.fz -= cf.force.z;
+    wj.tx += cf.torque_j.x; wj.ty += cf.torque_j.y; wj.tz += cf.torque_j.z;
+    const double overlap = a.radius + b.radius - std::sqrt(r2);
+    const double ratio = overlap / std::min(a.radius, b.radius);
+    if (ratio > acc.max_ratio) {
+      acc.max_ratio = ratio;
+      acc.worst_overlap = overlap;
+      acc.worst_k = static_cast<std::int64_t>(k);
+    }
+    if (ratio != ratio && acc.nan_k < 0) acc.nan_k = static_cast<std::int64_t>(k);
+    if constexpr (kStress) {
+      const double dd[3] = {d.x, d.y, d.z};
+      const double ff[3] = {cf.force.x, cf.force.y, cf.force.z};
+      for (int row = 0; row < 3; ++row)
+        for (int c = 0; c < 3; ++c) acc.virial[3 * row + c] += dd[row] * ff[c];
+      ++acc.contacts;
+    }
+  }
+}
+
+using VectorKernel = std::size_t (*)(const Params&, const Range&, Accum&);
+
+VectorKernel vector_kernel(PairKernel k, bool stress, bool spill) {
+#if defined(GRAINS_HAVE_AVX512_KERNEL)
+  if (k == PairKernel::Avx512) {
+    if (spill) return stress ? pair_loop::avx512_forces_spill_stress : pair_loop::avx512_forces_spill;
+    return stress ? pair_loop::avx512_forces_stress : pair_loop::avx512_forces;
+  }
+#else
+  (void)k; (void)stress; (void)spill;
+#endif
+  return nullptr;
+}
+
+PairKernel kernel_from_environment() {
+  const char* env = std::getenv("GRAINS_SIMD");
+  const std::string want = env ? env : "";
+  if (want == "scalar") return PairKernel::Scalar;
+  if (want == "avx512" && !ContactForces::avx512_supported())
+    std::cerr << "[grains] GRAINS_SIMD=avx512 but this CPU (or build) has no AVX-512: using the scalar pair loop\n";
+  else if (!want.empty() && want != "auto" && want != "avx512")
+    std::cerr << "[grains] GRAINS_SIMD=" << want << " not understood (auto, avx512, scalar): using auto\n";
+  return ContactForces::avx512_supported() ? PairKernel::Avx512 : PairKernel::Scalar;
+}
+
+}  // namespace
+
+bool ContactForces::avx512_supported() {
+#if defined(GRAINS_HAVE_AVX512_KERNEL)
+  static const bool yes = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") &&
+                          __builtin_cpu_supports("avx512vl");
+  return yes;
+#else
+  return false;
+#endif
+}
+
+PairKernel ContactForces::default_kernel() {
+  static const PairKernel k = kernel_from_environment();
+  return k;
+}
+
+const char* ContactForces::kernel_name(PairKernel k) { return k == PairKernel::Avx512 ? "avx512" : "scalar"; }
+
+ContactForces::ContactForces() : kernel_(default_kernel()) {}
+
+void ContactForces::set_kernel(PairKernel k) {
+  if (k == PairKernel::Avx512 && !avx512_supported()) throw InputError("the AVX-512 pair loop needs a CPU with AVX-512 F/DQ/VL");
+  kernel_ = k;
+}
 
 void ContactForces::compute(ParticleState& p, const LeesEdwardsBox& box, NeighborList& list,
                             const HookeanContact& law, double dt, int threads, bool with_stress,
@@ -15,105 +131,151 @@ void ContactForces::compute(ParticleState& p, const LeesEdwardsBox& box, Neighbo
     run<false>(p, box, list, law, dt, threads, stats);
 }
 
+void ContactForces::plan(const NeighborList& list, std::size_t n, int nt) {
+  const std::size_t np = list.size();
+  if (plan_generation_ == list.generation() && plan_generation_ != 0 && plan_threads_ == nt && plan_n_ == n &&
+      plan_pairs_ == np && wrench_.size() >= n)
+    return;
+  const std::int32_t* pi = list.pair_i.data();
+  row_.assign(nt + 1, 0);
+  first_pair_.assign(nt + 1, 0);
+  row_[nt] = static_cast<std::int32_t>(n);
+  first_pair_[nt] = np;
+  for (int t = 1; t < nt; ++t) {
+    // Equal pair counts; a row (all pairs of one i) is never split.
+    std::int32_t row = np ? (np * t / nt < np ? pi[np * t / nt] : static_cast<std::int32_t>(n))
+                          : static_cast<std::int32_t>(n * t / nt);
+    row = std::max(row, row_[t - 1]);
+    row_[t] = row;
+    first_pair_[t] = static_cast<std::size_t>(std::lower_bound(pi, pi + np, row) - pi);
+  }
+  spill_begin_.assign(nt + 1, 0);
+  spill_target_.clear();
+  if (nt > 1) {
+    dest_j_.resize(np);
+    for (int t = 0; t < nt; ++t) {
+      const std::int32_t hi = row_[t + 1];
+      scratch_.clear();
+      for (std::size_t k = first_pair_[t]; k < first_pair_[t + 1]; ++k)
+        if (list.pair_j[k] >= hi) scratch_.push_back(list.pair_j[k]);
+      std::sort(scratch_.begin(), scratch_.end());
+      scratch_.erase(std::unique(scratch_.begin(), scratch_.end()), scratch_.end());
+      const std::size_t base = spill_target_.size();
+      spill_begin_[t] = base;
+      spill_target_.insert(spill_target_.end(), scratch_.begin(), scratch_.end());
+      for (std::size_t k = first_pair_[t]; k < first_pair_[t + 1]; ++k) {
+        const std::int32_t j = list.pair_j[k];
+        dest_j_[k] = j < hi ? j
+                            : static_cast<std::int32_t>(
+                                  n + base + (std::lower_bound(scratch_.begin(), scratch_.end(), j) - scratch_.begin()));
+      }
+    }
+    spill_begin_[nt] = spill_target_.size();
+  } else {
+    dest_j_.clear();
+  }
+  wrench_.assign(n + spill_target_.size(), Wrench{});
+  plan_generation_ = list.generation();
+  plan_threads_ = nt;
+  plan_n_ = n;
+  plan_pairs_ = np;
+}
+
 template <bool kStress>
 void ContactForces::run(ParticleState& p, const LeesEdwardsBox& box, NeighborList& list,
-                        const HookeanContact& law, double dt, int threads,
-                        ContactStepStats& stats) {
+                        const HookeanContact& law, double dt, int threads, ContactStepStats& stats) {
   const std::size_t n = p.size();
-  const std::size_t npairs = list.size();
-  threads = std::max(1, threads);
-  if (static_cast<int>(thread_force_.size()) < threads) {
-    thread_force_.resize(threads);
-    thread_torque_.resize(threads);
-  }
-  thread_stats_.assign(threads, ContactStepStats{});
-  const std::int32_t* __restrict pi = list.pair_i.data();
-  const std::int32_t* __restrict pj = list.pair_j.data();
-  Vec3* __restrict hist = list.history.data();
-  const Body* __restrict body = p.body.data();
-  const double ly = box.ly, lx = box.lx, lz = box.lz, off = box.offset, jump = box.velocity_jump();
+  const int nt = std::max(1, threads);
+  plan(list, n, nt);
+  accum_.assign(nt, Accum{});
 
-#pragma omp parallel num_threads(threads)
-  {
-    const int t = omp_get_thread_num();
-    const int nt = omp_get_num_threads();
-    // Thread 0 writes straight into the particle arrays; the others into private buffers.
-    Vec3* f;
-    Vec3* tq;
-    if (t == 0) {
-      f = p.force.data();
-      tq = p.torque.data();
-    } else {
-      thread_force_[t].resize(n);
-      thread_torque_[t].resize(n);
-      f = thread_force_[t].data();
-      tq = thread_torque_[t].data();
-    }
-    std::fill(f, f + n, Vec3{});
-    std::fill(tq, tq + n, Vec3{});
-    ContactStepStats local;
-    const std::size_t lo = npairs * t / nt, hi = npairs * (t + 1) / nt;
-    for (std::size_t k = lo; k < hi; ++k) {
-      const std::int32_t i = pi[k], j = pj[k];
-      const Body& a = body[i];
-      const Body& b = body[j];
-      Vec3 d{a.x - b.x, a.y - b.y, a.z - b.z};
-      Vec3 v{a.vx - b.vx, a.vy - b.vy, a.vz - b.vz};
-      // Lees-Edwards minimum image (inline copy of LeesEdwardsBox::minimum_image).
-      if (d.y > 0.5 * ly) {
-        d.y -= ly; d.x -= off; v.x -= jump;
-      } else if (d.y < -0.5 * ly) {
-        d.y += ly; d.x += off; v.x += jump;
-      }
-      d.x -= lx * std::nearbyint(d.x / lx);
-      d.z -= lz * std::nearbyint(d.z / lz);
-      const double r2 = dot(d, d);
-      ContactForce cf;
-      if (!hookean_contact(law, dt, d, r2, v, a.spin(), b.spin(), a.radius, b.radius, a.mass,
-                           b.mass, hist[k], cf))
-        continue;
-      f[i] += cf.force;
-      f[j] -= cf.force;
-      tq[i] += cf.torque_i;
-      tq[j] += cf.torque_j;
-      const double overlap = a.radius + b.radius - std::sqrt(r2);
-      const double ratio = overlap / std::min(a.radius, b.radius);
-      if (!(ratio <= local.max_overlap_ratio)) {  // also catches NaN
-        local.max_overlap_ratio = ratio;
-        local.worst_i = i;
-        local.worst_j = j;
-        local.worst_overlap = overlap;
-      }
-      if constexpr (kStress) {
-        const double dd[3] = {d.x, d.y, d.z};
-        const double ff[3] = {cf.force.x, cf.force.y, cf.force.z};
-        for (int r = 0; r < 3; ++r)
-          for (int c = 0; c < 3; ++c) local.virial[3 * r + c] += dd[r] * ff[c];
-        ++local.contacts;
+  Params P;
+  P.kn = law.kn;
+  P.friction = law.friction;
+  P.damping_coeff = law.damping_coeff;
+  P.tangential_damping = law.tangential_damping;
+  P.dt = dt;
+  P.neg_kt = -law.kt;
+  P.neg_inv_kt = -1.0 / law.kt;
+  P.lx = box.lx;
+  P.lz = box.lz;
+  P.inv_lx = 1.0 / box.lx;
+  P.inv_lz = 1.0 / box.lz;
+  P.ly = box.ly;
+  P.half_ly = 0.5 * box.ly;
+  P.offset = box.offset;
+  P.jump = box.velocity_jump();
+
+  const bool spill = nt > 1;
+  const VectorKernel vec = vector_kernel(kernel_, kStress, spill);
+  Wrench* __restrict w = wrench_.data();
+  Vec3* __restrict force = p.force.data();
+  Vec3* __restrict torque = p.torque.data();
+
+  auto pairs = [&](int r) {
+    const Range R{p.body.data(), list.pair_i.data(), list.pair_j.data(), spill ? dest_j_.data() : nullptr,
+                  list.history.data(), w, first_pair_[r], first_pair_[r + 1]};
+    Accum& acc = accum_[r];
+    const std::size_t from = vec ? vec(P, R, acc) : R.begin;
+    if (spill)
+      scalar_pairs<kStress, true>(P, law, R, from, acc);
+    else
+      scalar_pairs<kStress, false>(P, law, R, from, acc);
+  };
+  // Range r's particles: fold in the spill slots of the ranges before it, copy out, clear.
+  auto finish = [&](int r) {
+    const std::int32_t lo = row_[r], hi = row_[r + 1];
+    for (int s = 0; s < r; ++s) {
+      const std::int32_t* first = spill_target_.data() + spill_begin_[s];
+      const std::int32_t* last = spill_target_.data() + spill_begin_[s + 1];
+      for (const std::int32_t* q = std::lower_bound(first, last, lo); q != last && *q < hi; ++q) {
+        Wrench& dst = w[*q];
+        Wrench& src = w[n + (q - spill_target_.data())];
+        dst.fx += src.fx; dst.fy += src.fy; dst.fz += src.fz;
+        dst.tx += src.tx; dst.ty += src.ty; dst.tz += src.tz;
+        src = Wrench{};
       }
     }
-    thread_stats_[t] = local;
+    for (std::int32_t m = lo; m < hi; ++m) {
+      force[m] = Vec3{w[m].fx, w[m].fy, w[m].fz};
+      torque[m] = Vec3{w[m].tx, w[m].ty, w[m].tz};
+      w[m] = Wrench{};
+    }
+  };
+
+  if (nt == 1) {
+    pairs(0);
+    finish(0);
+  } else {
+#pragma omp parallel num_threads(nt)
+    {
+      const int t = omp_get_thread_num(), m = omp_get_num_threads();
+      for (int r = t; r < nt; r += m) pairs(r);
 #pragma omp barrier
-    if (nt > 1) {
-#pragma omp for schedule(static)
-      for (std::size_t i = 0; i < n; ++i)
-        for (int s = 1; s < nt; ++s) {
-          p.force[i] += thread_force_[s][i];
-          p.torque[i] += thread_torque_[s][i];
-        }
+      for (int r = t; r < nt; r += m) finish(r);
     }
   }
 
   stats = ContactStepStats{};
-  for (const ContactStepStats& s : thread_stats_) {
-    for (int c = 0; c < 9; ++c) stats.virial[c] += s.virial[c];
-    stats.contacts += s.contacts;
-    if (!(s.max_overlap_ratio <= stats.max_overlap_ratio)) {
-      stats.max_overlap_ratio = s.max_overlap_ratio;
-      stats.worst_i = s.worst_i;
-      stats.worst_j = s.worst_j;
-      stats.worst_overlap = s.worst_overlap;
+  std::int64_t worst = -1, nan = -1;
+  for (const Accum& a : accum_) {
+    for (int c = 0; c < 9; ++c) stats.virial[c] += a.virial[c];
+    stats.contacts += a.contacts;
+    if (a.worst_k >= 0 && a.max_ratio > stats.max_overlap_ratio) {
+      stats.max_overlap_ratio = a.max_ratio;
+      stats.worst_overlap = a.worst_overlap;
+      worst = a.worst_k;
     }
+    if (nan < 0 && a.nan_k >= 0) nan = a.nan_k;
+  }
+  if (nan >= 0) {
+    stats.max_overlap_ratio = std::numeric_limits<double>::quiet_NaN();
+    stats.worst_overlap = std::numeric_limits<double>::quiet_NaN();
+    worst = nan;
+  }
+  if (worst >= 0) {
+    stats.worst_i = list.pair_i[worst];
+    stats.worst_j = list.pair_j[worst];
   }
 }
 

@@ -19,4 +19,8 @@ void kick(ParticleState& p, double h, int threads);
 // t + dt), and accumulates the displacement relative to the affine flow u = shear_rate * y.
 DriftResult drift(ParticleState& p, const LeesEdwardsBox& box, double dt, int threads);
 
+// kick(p, h) then drift(p, box, dt) in one pass over the particles: the same operations in the
+// same order, so the same bits, with the particle records read once instead of twice.
+DriftResult kick_drift(ParticleState& p, const LeesEdwardsBox& box, double h, double dt, int threads);
+
 }  // namespace grains

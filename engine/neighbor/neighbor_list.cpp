@@ -3,6 +3,8 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <array>
+#include <atomic>
 #include <cmath>
 
 namespace grains {
@@ -12,7 +14,28 @@ inline int wrap_index(int k, int n) {
   k %= n;
   return k < 0 ? k + n : k;
 }
+
+// LeesEdwardsBox::minimum_image with the rounding inlined (same result: nearest integer, ties
+// to even, for the small quotients that occur here; the x86-64 baseline would call libm).
+inline Vec3 minimum_image(Vec3 d, const LeesEdwardsBox& box) {
+  constexpr double kMagic = 6755399441055744.0;  // 1.5 * 2^52
+  if (d.y > 0.5 * box.ly) {
+    d.y -= box.ly;
+    d.x -= box.offset;
+  } else if (d.y < -0.5 * box.ly) {
+    d.y += box.ly;
+    d.x += box.offset;
+  }
+  d.x -= box.lx * ((d.x / box.lx + kMagic) - kMagic);
+  d.z -= box.lz * ((d.z / box.lz + kMagic) - kMagic);
+  return d;
+}
 }  // namespace
+
+std::uint64_t NeighborList::next_generation() {
+  static std::atomic<std::uint64_t> counter{0};
+  return ++counter;
+}
 
 double NeighborList::skin_used(double max_displacement, const LeesEdwardsBox& box) const {
   const double remap = ly_at_build_ > 0 ? std::fabs(box.ly / ly_at_build_ - 1.0) : 0.0;
@@ -59,6 +82,22 @@ void NeighborList::bin(const ParticleState& p, const LeesEdwardsBox& box) {
   cx_ = box.lx / ncx_;
   cy_ = box.ly / ncy_;
   cz_ = box.lz / ncz_;
+  // z slowest, then y, then x; but an axis with more than twice the cells of each other one
+  // (an elongated box) goes slowest, the other two keeping their order.
+  std::array<int, 3> axes{2, 1, 0};
+  const int count[3] = {ncx_, ncy_, ncz_};
+  for (int a = 0; a < 3; ++a)
+    if (count[a] > 2 * count[(a + 1) % 3] && count[a] > 2 * count[(a + 2) % 3]) {
+      std::stable_partition(axes.begin(), axes.end(), [a](int b) { return b == a; });
+      break;
+    }
+  int stride[3];
+  stride[axes[2]] = 1;
+  stride[axes[1]] = count[axes[2]];
+  stride[axes[0]] = count[axes[2]] * count[axes[1]];
+  stride_x_ = stride[0];
+  stride_y_ = stride[1];
+  stride_z_ = stride[2];
   const std::size_t n = p.size();
   const int ncell = ncx_ * ncy_ * ncz_;
   cell_of_.resize(n);
@@ -68,7 +107,7 @@ void NeighborList::bin(const ParticleState& p, const LeesEdwardsBox& box) {
     const int ix = std::min(ncx_ - 1, static_cast<int>(b.x / cx_));
     const int iy = std::min(ncy_ - 1, static_cast<int>(b.y / cy_));
     const int iz = std::min(ncz_ - 1, static_cast<int>(b.z / cz_));
-    const int c = (iz * ncy_ + iy) * ncx_ + ix;
+    const int c = cell_index(ix, iy, iz);
     cell_of_[i] = c;
     ++cell_start_[c + 1];
   }
@@ -77,6 +116,29 @@ void NeighborList::bin(const ParticleState& p, const LeesEdwardsBox& box) {
   std::vector<std::int32_t>& fill = hist_fill_;  // reuse as scratch
   fill.assign(cell_start_.begin(), cell_start_.end() - 1);
   for (std::size_t i = 0; i < n; ++i) cell_members_[fill[cell_of_[i]]++] = static_cast<std::int32_t>(i);
+}
+
+int NeighborList::make_stencil(int c, const LeesEdwardsBox& box, int* stencil) const {
+  const int ix = (c / stride_x_) % ncx_, iy = (c / stride_y_) % ncy_, iz = (c / stride_z_) % ncz_;
+  int ns = 0;
+  for (int dz = -1; dz <= 1; ++dz) {
+    const int kz = wrap_index(iz + dz, ncz_);
+    for (int dy = -1; dy <= 1; ++dy) {
+      const int ky_raw = iy + dy;
+      int x0 = ix - 1, nxc = 3;
+      if (ky_raw < 0) {  // image below: cells whose content, shifted by -offset, is near
+        x0 = static_cast<int>(std::floor(ix - 1 + box.offset / cx_));
+        nxc = 4;
+      } else if (ky_raw >= ncy_) {  // image above: shifted by +offset
+        x0 = static_cast<int>(std::floor(ix - 1 - box.offset / cx_));
+        nxc = 4;
+      }
+      const int ky = wrap_index(ky_raw, ncy_);
+      for (int k = 0; k < nxc; ++k) stencil[ns++] = cell_index(wrap_index(x0 + k, ncx_), ky, kz);
+    }
+  }
+  std::sort(stencil, stencil + ns);
+  return static_cast<int>(std::unique(stencil, stencil + ns) - stencil);
 }
 
 void NeighborList::build(ParticleState& p, const LeesEdwardsBox& box, int threads) {
@@ -112,30 +174,14 @@ void NeighborList::build(ParticleState& p, const LeesEdwardsBox& box, int thread
     lj.clear();
     const std::size_t lo = n * t / nt, hi = n * (t + 1) / nt;
     int stencil[64];
+    int ns = 0, stencil_cell = -1;
     for (std::size_t i = lo; i < hi; ++i) {
       const Body& bi = p.body[i];
       const int c = cell_of_[i];
-      const int ix = c % ncx_, iy = (c / ncx_) % ncy_, iz = c / (ncx_ * ncy_);
-      int ns = 0;
-      for (int dz = -1; dz <= 1; ++dz) {
-        const int kz = wrap_index(iz + dz, ncz_);
-        for (int dy = -1; dy <= 1; ++dy) {
-          const int ky_raw = iy + dy;
-          int x0 = ix - 1, nxc = 3;
-          if (ky_raw < 0) {  // image below: cells whose content, shifted by -offset, is near
-            x0 = static_cast<int>(std::floor(ix - 1 + box.offset / cx_));
-            nxc = 4;
-          } else if (ky_raw >= ncy_) {  // image above: shifted by +offset
-            x0 = static_cast<int>(std::floor(ix - 1 - box.offset / cx_));
-            nxc = 4;
-          }
-          const int ky = wrap_index(ky_raw, ncy_);
-          for (int k = 0; k < nxc; ++k)
-            stencil[ns++] = (kz * ncy_ + ky) * ncx_ + wrap_index(x0 + k, ncx_);
-        }
+      if (c != stencil_cell) {  // sorted particles: once per cell
+        ns = make_stencil(c, box, stencil);
+        stencil_cell = c;
       }
-      std::sort(stencil, stencil + ns);
-      ns = static_cast<int>(std::unique(stencil, stencil + ns) - stencil);
       const std::size_t first_j = li.size();
       for (int s = 0; s < ns; ++s) {
         const int cc = stencil[s];
@@ -143,8 +189,7 @@ void NeighborList::build(ParticleState& p, const LeesEdwardsBox& box, int thread
           const std::int32_t j = cell_members_[m];
           if (j <= static_cast<std::int32_t>(i)) continue;
           const Body& bj = p.body[j];
-          double dvx;
-          const Vec3 d = box.minimum_image({bi.x - bj.x, bi.y - bj.y, bi.z - bj.z}, dvx);
+          const Vec3 d = minimum_image({bi.x - bj.x, bi.y - bj.y, bi.z - bj.z}, box);
           const double rc = bi.radius + bj.radius + skin_;
           if (dot(d, d) < rc * rc) {
             li.push_back(static_cast<std::int32_t>(i));
@@ -187,6 +232,7 @@ void NeighborList::build(ParticleState& p, const LeesEdwardsBox& box, int thread
   strain_since_build_ = 0;
   ly_at_build_ = box.ly;
   ++builds_;
+  generation_ = next_generation();
 }
 
 std::vector<std::pair<std::int32_t, std::int32_t>> NeighborList::brute_force_pairs(

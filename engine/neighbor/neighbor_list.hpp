@@ -41,6 +41,9 @@ class NeighborList {
 
   long builds() const { return builds_; }
   double max_radius() const { return max_radius_; }
+  // Changes whenever the pairs may have changed (build, restore): loops that keep per-pair
+  // plans (the contact loop's thread ranges) redo them. Unique across lists; 0: never built.
+  std::uint64_t generation() const { return generation_; }
 
   // Brute-force reference: every pair within r_i + r_j + skin, as (id_i, id_j) with id_i < id_j.
   static std::vector<std::pair<std::int32_t, std::int32_t>> brute_force_pairs(
@@ -59,19 +62,27 @@ class NeighborList {
     ly_at_build_ = s.ly_at_build;
     builds_ = s.builds;
     max_radius_ = max_radius;
+    generation_ = next_generation();
   }
 
  private:
   void collect_history(const ParticleState& p);
   void bin(const ParticleState& p, const LeesEdwardsBox& box);
+  int cell_index(int ix, int iy, int iz) const { return (iz * stride_z_ + iy * stride_y_ + ix * stride_x_); }
+  int make_stencil(int c, const LeesEdwardsBox& box, int* stencil) const;
+  static std::uint64_t next_generation();
 
   double strain_since_build_ = 0;
   double ly_at_build_ = 0;
   double max_radius_ = 0;
   long builds_ = 0;
+  std::uint64_t generation_ = 0;
 
-  // Cell list.
+  // Cell list. Cells are numbered z slowest, x fastest, except that the long axis of an
+  // elongated box varies slowest: the box is swept slab by slab along it, so the particles a
+  // slab touches stay in cache, and threads cut the list across the long axis.
   int ncx_ = 0, ncy_ = 0, ncz_ = 0;
+  int stride_x_ = 1, stride_y_ = 1, stride_z_ = 1;
   double cx_ = 0, cy_ = 0, cz_ = 0;
   std::vector<std::int32_t> cell_of_, cell_start_, cell_members_, order_;
 

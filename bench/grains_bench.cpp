@@ -1,0 +1,212 @@
+// grains_bench: times the engine's time stepping alone, from a prepared sheared state, the way
+// LAMMPS's in.timing does from its restart (see bench/README.md and docs/performance.md).
+//
+//   grains_bench prepare SCENE STATE [--strain S] [--threads T]
+//       packing + shear up to strain S (default 0.5) from the affine start, then saves the state.
+//   grains_bench time SCENE STATE [--steps N] [--threads T] [--repeats R] [--sample-every K]
+//       loads the state, rebuilds the neighbour list (with the scene's skin), then times N steps
+//       (default 20000) of Simulation::step exactly as `grains run` drives them: the stress is
+//       accumulated and a full sample (stress, kinetic stress, z, energy) taken every K steps
+//       (default: every 0.01 strain, as a run samples). One JSON line per repeat.
+//   grains_bench breakdown SCENE STATE [--steps N] [--threads T]
+//       the cost of each part of a step measured alone on the loaded state: pair forces,
+//       neighbour build (and how often the run rebuilds), integration, a sample.
+//
+// GRAINS_SIMD=scalar|avx512 in the environment picks the pair loop (ContactForces).
+#include <sys/resource.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "contact/contact_forces.hpp"
+#include "core/error.hpp"
+#include "integrate/velocity_verlet.hpp"
+#include "io/checkpoint.hpp"
+#include "scene/scene.hpp"
+#include "simulation.hpp"
+
+using namespace grains;
+
+namespace {
+
+double now() {
+  using namespace std::chrono;
+  return duration<double>(steady_clock::now().time_since_epoch()).count();
+}
+
+long max_rss_kb() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_maxrss;
+}
+
+struct Args {
+  std::string command, scene, state;
+  double strain = 0.5;
+  long steps = 20000;
+  int threads = 1, repeats = 1;
+  long sample_every = 0;
+};
+
+Args parse(int argc, char** argv) {
+  if (argc < 4) throw InputError("usage: grains_bench prepare|time|breakdown SCENE STATE [options]");
+  Args a;
+  a.command = argv[1];
+  a.scene = argv[2];
+  a.state = argv[3];
+  for (int k = 4; k < argc; ++k) {
+    const std::string o = argv[k];
+    if (k + 1 >= argc) throw InputError("option " + o + " needs a value");
+    const char* v = argv[++k];
+    if (o == "--strain") a.strain = std::atof(v);
+    else if (o == "--steps") a.steps = std::atol(v);
+    else if (o == "--threads") a.threads = std::atoi(v);
+    else if (o == "--repeats") a.repeats = std::atoi(v);
+    else if (o == "--sample-every") a.sample_every = std::atol(v);
+    else throw InputError("unknown option " + o);
+  }
+  return a;
+}
+
+CheckpointHeader header(const Scene& s) { return {"grains_bench", s.json.dump()}; }
+
+void load(Simulation& sim, const Scene& s, const std::string& path) {
+  const std::string payload = read_checkpoint(path, header(s));
+  BinaryReader r(payload.data(), payload.size());
+  sim.load_state(r);
+}
+
+int prepare(const Args& a, const Scene& s) {
+  Simulation sim(s);
+  sim.set_threads(a.threads);
+  const double t0 = now();
+  sim.prepare();
+  const double t1 = now();
+  const double dstrain = s.protocol.shear_rate * s.run.dt;
+  const long steps = dstrain > 0 ? std::lround(a.strain / dstrain) : 0;
+  for (long k = 0; k < steps; ++k) sim.step(false);
+  sim.step(true);  // the saved state carries a stress
+  BinaryWriter w;
+  sim.save_state(w);
+  write_checkpoint(a.state, header(s), w.bytes());
+  std::printf("{\"n\": %zu, \"prepare_seconds\": %.3f, \"shear_steps\": %ld, \"shear_seconds\": %.3f}\n",
+              sim.particles().size(), t1 - t0, steps + 1, now() - t1);
+  return 0;
+}
+
+int time_steps(const Args& a, const Scene& s) {
+  const double dstrain = s.protocol.shear_rate * s.run.dt;
+  const long every = a.sample_every > 0 ? a.sample_every
+                                        : std::max(1L, std::lround(s.run.sample_every_strain / std::max(dstrain, 1e-300)));
+  for (int rep = 0; rep < a.repeats; ++rep) {
+    Simulation sim(s);
+    sim.set_threads(a.threads);
+    load(sim, s, a.state);
+    sim.neighbors().build(sim.particles(), sim.box(), a.threads);
+    const long builds0 = sim.neighbors().builds();
+    const ContactForces probe;
+    double sxy = 0;
+    const double t0 = now();
+    for (long k = 1; k <= a.steps; ++k) {
+      const bool sample = k % every == 0;
+      sim.step(sample);
+      if (sample) sxy += sim.sample().contact.xy();
+    }
+    const double dt = now() - t0;
+    const double n = static_cast<double>(sim.particles().size());
+    const Sample last = sim.sample();
+    std::printf(
+        "{\"n\": %.0f, \"threads\": %d, \"kernel\": \"%s\", \"steps\": %ld, \"seconds\": %.4f, "
+        "\"steps_per_second\": %.2f, \"ns_per_particle_step\": %.3f, \"particle_steps_per_second_per_core\": %.4g, "
+        "\"pairs_per_particle\": %.3f, \"z\": %.3f, \"neighbor_builds\": %ld, \"steps_per_build\": %.1f, "
+        "\"samples\": %ld, \"sigma_xy\": %.6g, \"max_rss_kb\": %ld, \"rss_bytes_per_particle\": %.1f}\n",
+        n, a.threads, ContactForces::kernel_name(probe.kernel()), a.steps, dt, a.steps / dt, 1e9 * dt / (a.steps * n),
+        a.steps * n / dt / a.threads, sim.neighbors().size() / n, last.z.z, sim.neighbors().builds() - builds0,
+        static_cast<double>(a.steps) / std::max(1L, sim.neighbors().builds() - builds0), a.steps / every, sxy,
+        max_rss_kb(), 1024.0 * max_rss_kb() / n);
+    std::fflush(stdout);
+  }
+  return 0;
+}
+
+// Each part alone on copies of the loaded state; times per step in microseconds.
+int breakdown(const Args& a, const Scene& s) {
+  Simulation sim(s);
+  sim.set_threads(a.threads);
+  load(sim, s, a.state);
+  sim.neighbors().build(sim.particles(), sim.box(), a.threads);
+  const double n = static_cast<double>(sim.particles().size());
+  const long reps = std::max(10L, a.steps / 10);
+  const double dt = s.run.dt;
+
+  // How often the real run rebuilds.
+  Simulation run_copy(s);
+  run_copy.set_threads(a.threads);
+  load(run_copy, s, a.state);
+  run_copy.neighbors().build(run_copy.particles(), run_copy.box(), a.threads);
+  const long b0 = run_copy.neighbors().builds();
+  const double r0 = now();
+  for (long k = 0; k < a.steps; ++k) run_copy.step(false);
+  const double step_us = 1e6 * (now() - r0) / a.steps;
+  const double builds_per_step = static_cast<double>(run_copy.neighbors().builds() - b0) / a.steps;
+
+  ParticleState p = sim.particles();
+  LeesEdwardsBox box = sim.box();
+  NeighborList list = sim.neighbors();
+  ContactForces forces;
+  ContactStepStats stats;
+  auto timed = [&](auto&& f, long count) {
+    f();  // warm
+    const double t0 = now();
+    for (long k = 0; k < count; ++k) f();
+    return 1e6 * (now() - t0) / count;
+  };
+  const double pair_us = timed([&] { forces.compute(p, box, list, sim.contact_law(), dt, a.threads, false, stats); }, reps);
+  const double pair_stress_us =
+      timed([&] { forces.compute(p, box, list, sim.contact_law(), dt, a.threads, true, stats); }, reps);
+  ParticleState pb = p;
+  NeighborList lb = list;
+  const double build_us = timed([&] { lb.build(pb, box, a.threads); }, std::max(5L, reps / 20));
+  // Integration: the fused first half kick + drift, and the second half kick, with zero forces
+  // so that the state does not run away (the cost does not depend on the values).
+  ParticleState pi = p;
+  for (Vec3& f : pi.force) f = Vec3{};
+  for (Vec3& t : pi.torque) t = Vec3{};
+  const double integrate_us = timed(
+      [&] {
+        kick_drift(pi, box, 0.5 * dt, dt, a.threads);
+        kick(pi, 0.5 * dt, a.threads);
+      },
+      reps);
+  const double sample_us = timed([&] { (void)sim.sample(); }, std::max(5L, reps / 20));
+  const double every = std::max(1.0, s.run.sample_every_strain / (s.protocol.shear_rate * dt));
+  std::printf(
+      "{\"n\": %.0f, \"threads\": %d, \"kernel\": \"%s\", \"pairs\": %zu, \"step_us\": %.2f, \"pair_forces_us\": %.2f, "
+      "\"pair_forces_with_stress_us\": %.2f, \"neighbor_build_us\": %.1f, \"builds_per_step\": %.5f, "
+      "\"neighbor_build_per_step_us\": %.2f, \"integration_us\": %.2f, \"sample_us\": %.1f, "
+      "\"sample_per_step_us\": %.3f, \"sample_every_steps\": %.0f}\n",
+      n, a.threads, ContactForces::kernel_name(forces.kernel()), list.size(), step_us, pair_us, pair_stress_us,
+      build_us, builds_per_step, build_us * builds_per_step, integrate_us, sample_us, sample_us / every, every);
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    const Args a = parse(argc, argv);
+    const Scene s = load_scene_file(a.scene);
+    if (a.command == "prepare") return prepare(a, s);
+    if (a.command == "time") return time_steps(a, s);
+    if (a.command == "breakdown") return breakdown(a, s);
+    throw InputError("unknown command " + a.command + " (prepare, time, breakdown)");
+  } catch (const std::exception& e) {
+    std::cerr << "grains_bench: " << e.what() << "\n";
+    return 2;
+  }
+}

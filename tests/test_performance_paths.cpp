@@ -1,0 +1,330 @@
+// The fast paths against the portable ones: the AVX-512 pair loop against the scalar loop over
+// hookean_contact() (forces, torques, springs, stress, overlap diagnosis) on dense sheared
+// states with Lees-Edwards crossings, sliding and sticking contacts, mu_p = 0 and large mu_p,
+// at one and two threads; the fused kick + drift against kick then drift; the neighbour list
+// of an elongated box (cells ordered along its long axis) against brute force.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <algorithm>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <map>
+
+#include "contact/contact_forces.hpp"
+#include "core/random.hpp"
+#include "integrate/velocity_verlet.hpp"
+#include "neighbor/neighbor_list.hpp"
+#include "simulation.hpp"
+#include "support/systems.hpp"
+
+using namespace grains;
+using namespace grains::testing;
+
+namespace {
+
+struct State {
+  ParticleState p;
+  LeesEdwardsBox box;
+  NeighborList list;
+};
+
+// A dense packing sheared for a while (the Lees-Edwards offset is well away from zero), then
+// stirred: random spins and velocities and random springs, so that the contacts are a mix of
+// sticking and sliding ones whatever mu_p.
+State sheared_state(int n, double phi, double friction, std::uint64_t seed) {
+  Scene s = packed_scene(n, phi, 2e-2, seed, friction);
+  Simulation sim(s);
+  sim.prepare();
+  for (int k = 0; k < 600; ++k) sim.step(false);
+  State st{sim.particles(), sim.box(), sim.neighbors()};
+  Random rng(seed + 99);
+  for (Body& b : st.p.body) {
+    b.vx += 0.02 * (2 * rng.uniform() - 1);
+    b.vy += 0.02 * (2 * rng.uniform() - 1);
+    b.vz += 0.02 * (2 * rng.uniform() - 1);
+    b.wx = 0.02 * (2 * rng.uniform() - 1);
+    b.wy = 0.02 * (2 * rng.uniform() - 1);
+    b.wz = 0.02 * (2 * rng.uniform() - 1);
+  }
+  for (Vec3& h : st.list.history) {
+    const double scale = rng.uniform() < 0.5 ? 1e-3 : 0.2;  // small springs stick, large ones slide
+    h = Vec3{scale * (2 * rng.uniform() - 1), scale * (2 * rng.uniform() - 1), scale * (2 * rng.uniform() - 1)};
+  }
+  return st;
+}
+
+// How the listed pairs of a state split: in contact, sliding, across the Lees-Edwards boundary.
+struct Coverage {
+  int contacts = 0, sliding = 0, sticking = 0, across = 0;
+};
+Coverage coverage(const State& st, const HookeanContact& law, double dt) {
+  Coverage c;
+  for (std::size_t k = 0; k < st.list.size(); ++k) {
+    const Body& a = st.p.body[st.list.pair_i[k]];
+    const Body& b = st.p.body[st.list.pair_j[k]];
+    double dvx;
+    const Vec3 d = st.box.minimum_image({a.x - b.x, a.y - b.y, a.z - b.z}, dvx);
+    Vec3 v{a.vx - b.vx + dvx, a.vy - b.vy, a.vz - b.vz};
+    Vec3 xi = st.list.history[k];
+    ContactForce f;
+    if (!hookean_contact(law, dt, d, dot(d, d), v, a.spin(), b.spin(), a.radius, b.radius, a.mass, b.mass, xi, f))
+      continue;
+    ++c.contacts;
+    if (std::fabs(a.y - b.y) > 0.5 * st.box.ly) ++c.across;
+    const Vec3 n = d * (1.0 / norm(d));
+    const Vec3 ft = f.force - dot(f.force, n) * n;
+    const double fn = std::fabs(dot(f.force, n));
+    if (norm(ft) >= law.friction * fn * (1 - 1e-12)) ++c.sliding;
+    else ++c.sticking;
+  }
+  return c;
+}
+
+// |a - b| within a few ulps of the largest value of the field.
+void expect_close(const std::vector<Vec3>& a, const std::vector<Vec3>& b, const char* what) {
+  ASSERT_EQ(a.size(), b.size());
+  double scale = 0;
+  for (const Vec3& v : a) scale = std::max({scale, std::fabs(v.x), std::fabs(v.y), std::fabs(v.z)});
+  const double tol = 1e-14 * std::max(scale, 1e-300);
+  int bad = 0;
+  for (std::size_t k = 0; k < a.size(); ++k)
+    if (!(std::fabs(a[k].x - b[k].x) <= tol && std::fabs(a[k].y - b[k].y) <= tol && std::fabs(a[k].z - b[k].z) <= tol))
+      ++bad;
+  EXPECT_EQ(bad, 0) << what << ": " << bad << " of " << a.size() << " differ beyond " << tol;
+}
+
+bool same_bits(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(Vec3)) == 0;
+}
+
+// Scalar and AVX-512 loops on copies of one state, three force evaluations in a row (the
+// springs evolve), with the stress on the last.
+void compare_paths(const State& base, const HookeanContact& law, int threads) {
+  const double dt = 0.01;
+  State s = base, v = base;
+  ContactForces scalar, vector;
+  scalar.set_kernel(PairKernel::Scalar);
+  vector.set_kernel(PairKernel::Avx512);
+  ContactStepStats ss, vs;
+  for (int rep = 0; rep < 3; ++rep) {
+    scalar.compute(s.p, s.box, s.list, law, dt, threads, rep == 2, ss);
+    vector.compute(v.p, v.box, v.list, law, dt, threads, rep == 2, vs);
+  }
+  expect_close(s.p.force, v.p.force, "forces");
+  expect_close(s.p.torque, v.p.torque, "torques");
+  expect_close(s.list.history, v.list.history, "springs");
+  // By construction (the same operations in the same order, no FMA) they are in fact identical.
+  EXPECT_TRUE(same_bits(s.p.force, v.p.force) && same_bits(s.p.torque, v.p.torque) &&
+              same_bits(s.list.history, v.list.history))
+      << "the paths agree to round-off but no longer bit for bit";
+  double vscale = 0;
+  for (double c : ss.virial) vscale = std::max(vscale, std::fabs(c));
+  ASSERT_GT(vscale, 0);
+  for (int c = 0; c < 9; ++c) EXPECT_NEAR(ss.virial[c], vs.virial[c], 1e-14 * vscale) << "virial " << c;
+  EXPECT_EQ(ss.contacts, vs.contacts);
+  EXPECT_EQ(ss.max_overlap_ratio, vs.max_overlap_ratio);
+  EXPECT_EQ(ss.worst_overlap, vs.worst_overlap);
+  EXPECT_EQ(ss.worst_i, vs.worst_i);
+  EXPECT_EQ(ss.worst_j, vs.worst_j);
+  EXPECT_GT(ss.contacts, 0);
+}
+
+#define REQUIRE_AVX512()                                                                      \
+  if (!ContactForces::avx512_supported()) GTEST_SKIP() << "this CPU has no AVX-512 F/DQ/VL: " \
+                                                          "only the scalar pair loop can run here"
+
+}  // namespace
+
+TEST(PairLoopPaths, ScalarPathRunsAndIsAvailableEverywhere) {
+  // The portable loop is always there; the default is AVX-512 exactly when the CPU has it.
+  ContactForces f;
+  EXPECT_NO_THROW(f.set_kernel(PairKernel::Scalar));
+  EXPECT_EQ(f.kernel(), PairKernel::Scalar);
+  if (!ContactForces::avx512_supported()) {
+    EXPECT_THROW(f.set_kernel(PairKernel::Avx512), InputError);
+    EXPECT_EQ(ContactForces::default_kernel(), PairKernel::Scalar);
+  }
+  const State st = sheared_state(300, 0.6, 0.5, 5);
+  State a = st;
+  ContactStepStats stats;
+  f.compute(a.p, a.box, a.list, HookeanContact::make(1, 0.5, 0.5), 0.01, 1, true, stats);
+  EXPECT_GT(stats.contacts, 100);
+}
+
+class PairLoopAgreement : public ::testing::TestWithParam<double> {};
+
+TEST_P(PairLoopAgreement, VectorAndScalarAgreeOnDenseShearedStates) {
+  REQUIRE_AVX512();
+  const double mu = GetParam();
+  const HookeanContact law = HookeanContact::make(1.0, mu, 0.5);
+  for (std::uint64_t seed : {11u, 12u}) {
+    const State st = sheared_state(600, 0.62, mu, seed);
+    ASSERT_GT(st.box.offset, 0.5);  // the Lees-Edwards images are shifted
+    const Coverage c = coverage(st, law, 0.01);
+    EXPECT_GT(c.contacts, 500);
+    EXPECT_GT(c.across, 10) << "contacts across the Lees-Edwards boundary";
+    if (mu > 0 && mu < 5) {
+      EXPECT_GT(c.sliding, 50);
+      EXPECT_GT(c.sticking, 50);
+    } else if (mu == 0) {
+      EXPECT_EQ(c.sticking, 0);
+    } else {
+      EXPECT_GT(c.sticking, c.sliding);
+    }
+    for (int threads : {1, 2, 3}) {
+      SCOPED_TRACE("mu " + std::to_string(mu) + ", seed " + std::to_string(seed) + ", threads " +
+                   std::to_string(threads));
+      compare_paths(st, law, threads);
+    }
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Friction, PairLoopAgreement, ::testing::Values(0.0, 0.5, 10.0));
+
+TEST(PairLoopPaths, OneAndTwoThreadsAgreeToRoundOff) {
+  const State st = sheared_state(600, 0.6, 0.5, 21);
+  const HookeanContact law = HookeanContact::make(1.0, 0.5, 0.5);
+  for (PairKernel k : {PairKernel::Scalar, PairKernel::Avx512}) {
+    if (k == PairKernel::Avx512 && !ContactForces::avx512_supported()) continue;
+    State one = st, two = st;
+    ContactForces f1, f2;
+    f1.set_kernel(k);
+    f2.set_kernel(k);
+    ContactStepStats s1, s2;
+    f1.compute(one.p, one.box, one.list, law, 0.01, 1, true, s1);
+    f2.compute(two.p, two.box, two.list, law, 0.01, 2, true, s2);
+    double scale = 0;
+    for (const Vec3& f : one.p.force) scale = std::max(scale, norm(f));
+    for (std::size_t i = 0; i < one.p.size(); ++i) {
+      EXPECT_NEAR(one.p.force[i].x, two.p.force[i].x, 1e-13 * scale);
+      EXPECT_NEAR(one.p.force[i].y, two.p.force[i].y, 1e-13 * scale);
+      EXPECT_NEAR(one.p.force[i].z, two.p.force[i].z, 1e-13 * scale);
+      EXPECT_NEAR(norm(one.p.torque[i] - two.p.torque[i]), 0.0, 1e-13 * scale);
+    }
+    EXPECT_TRUE(same_bits(one.list.history, two.list.history));  // per pair: no summation involved
+    EXPECT_EQ(s1.contacts, s2.contacts);
+    EXPECT_EQ(s1.max_overlap_ratio, s2.max_overlap_ratio);
+    for (int c = 0; c < 9; ++c) EXPECT_NEAR(s1.virial[c], s2.virial[c], 1e-12 * std::fabs(s1.virial[4]));
+  }
+}
+
+TEST(PairLoopPaths, WholeRunsAreTheSameOnBothPaths) {
+  // `grains run` with GRAINS_SIMD=scalar and =avx512 steps the same trajectory: the fixed
+  // normal stress controller feeds the stress back every step, so this covers the stress sum.
+  REQUIRE_AVX512();
+  const std::string dir = ::testing::TempDir() + "/grains_simd_paths";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  const std::string scene = dir + "/scene.json";
+  std::ofstream(scene) << R"({"particles": {"count": 300, "radii": [1.0, 1.4], "number_fractions": [0.5, 0.5],
+                                            "seed": 3},
+                              "contact": {"stiffness": 1.0, "friction": 0.5, "restitution": 0.5},
+                              "protocol": {"type": "fixed_normal_stress", "sigma_yy": 1e-3, "shear_rate": 1e-2,
+                                           "gain": 2.0},
+                              "run": {"dt": 0.01, "transient_strain": 0.05, "measure_strain": 0.1,
+                                      "sample_every_strain": 0.01}})";
+  auto run = [&](const std::string& simd) {
+    const std::string out = dir + "/" + simd;
+    const std::string cmd = "GRAINS_SIMD=" + simd + " " + GRAINS_EXE + " run " + scene + " -q -o " + out + " > /dev/null";
+    EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
+    std::ifstream in(out + "/timeseries.csv");
+    std::string text, line;
+    while (std::getline(in, line)) text += line.substr(0, line.rfind(',')) + "\n";  // drop cpu_seconds
+    return text;
+  };
+  const std::string scalar = run("scalar"), vector = run("avx512");
+  EXPECT_GT(std::count(scalar.begin(), scalar.end(), '\n'), 10);
+  EXPECT_EQ(scalar, vector);
+}
+
+TEST(PairLoopPaths, OverlapDiagnosisIsTheSameOnBothPaths) {
+  State st = sheared_state(300, 0.6, 0.5, 31);
+  // Push one listed pair deep into each other: it must be the worst on both paths.
+  std::size_t pick = st.list.size() / 2;
+  const std::int32_t i = st.list.pair_i[pick], j = st.list.pair_j[pick];
+  Body& a = st.p.body[i];
+  const Body& b = st.p.body[j];
+  double dvx;
+  const Vec3 d = st.box.minimum_image({a.x - b.x, a.y - b.y, a.z - b.z}, dvx);
+  const double target = 0.6 * (a.radius + b.radius);
+  const Vec3 shift = d * (target / norm(d) - 1.0);
+  a.x += shift.x;
+  a.y += shift.y;
+  a.z += shift.z;
+  const HookeanContact law = HookeanContact::make(1.0, 0.5, 0.5);
+  for (PairKernel k : {PairKernel::Scalar, PairKernel::Avx512}) {
+    if (k == PairKernel::Avx512 && !ContactForces::avx512_supported()) continue;
+    for (int threads : {1, 2}) {
+      State c = st;
+      ContactForces f;
+      f.set_kernel(k);
+      ContactStepStats stats;
+      f.compute(c.p, c.box, c.list, law, 0.01, threads, false, stats);
+      EXPECT_EQ(stats.worst_i, i) << ContactForces::kernel_name(k);
+      EXPECT_EQ(stats.worst_j, j);
+      EXPECT_NEAR(stats.worst_overlap, 0.4 * (a.radius + b.radius), 1e-9);
+      EXPECT_NEAR(stats.max_overlap_ratio, stats.worst_overlap / std::min(a.radius, b.radius), 1e-12);
+      // A position that is not a number is reported as a NaN overlap on that pair.
+      c = st;
+      c.p.body[i].x = std::numeric_limits<double>::quiet_NaN();
+      f.compute(c.p, c.box, c.list, law, 0.01, threads, false, stats);
+      EXPECT_TRUE(std::isnan(stats.max_overlap_ratio)) << ContactForces::kernel_name(k);
+      EXPECT_TRUE(stats.worst_i == i || stats.worst_j == i);
+    }
+  }
+}
+
+TEST(Integration, FusedKickDriftIsKickThenDriftBitForBit) {
+  State st = sheared_state(300, 0.6, 0.5, 41);
+  ContactForces f;
+  ContactStepStats stats;
+  f.compute(st.p, st.box, st.list, HookeanContact::make(1, 0.5, 0.5), 0.01, 1, false, stats);
+  st.box.advance(0.01);
+  for (int threads : {1, 2}) {
+    ParticleState a = st.p, b = st.p;
+    kick(a, 0.005, threads);
+    const DriftResult ra = drift(a, st.box, 0.01, threads);
+    const DriftResult rb = kick_drift(b, st.box, 0.005, 0.01, threads);
+    EXPECT_EQ(std::memcmp(a.body.data(), b.body.data(), a.size() * sizeof(Body)), 0);
+    EXPECT_TRUE(same_bits(a.displacement, b.displacement));
+    EXPECT_EQ(ra.max_displacement, rb.max_displacement);
+    EXPECT_EQ(ra.finite, rb.finite);
+  }
+}
+
+TEST(NeighborListOrder, ElongatedBoxesMatchBruteForce) {
+  // Cells are numbered along the long axis of an elongated box (and the contact loop's
+  // threads cut there); the list must not change.
+  Random rng(23);
+  for (int trial = 0; trial < 12; ++trial) {
+    ParticleState p;
+    LeesEdwardsBox box;
+    random_gas(p, box, 600, 0.2, rng.bits(), 0.0);
+    // Stretch one axis by 6 and squeeze the other two: same volume, positions scaled.
+    const int axis = trial % 3;
+    const double s = 6.0, q = 1.0 / std::sqrt(s);
+    double f[3] = {q, q, q};
+    f[axis] = s;
+    box.lx *= f[0];
+    box.ly *= f[1];
+    box.lz *= f[2];
+    for (Body& b : p.body) {
+      b.x *= f[0];
+      b.y *= f[1];
+      b.z *= f[2];
+    }
+    box.offset = rng.uniform(0, box.lx);
+    box.shear_rate = 0.01;
+    for (int threads : {1, 2}) {
+      ParticleState c = p;
+      NeighborList list;
+      list.skin = 0.3;
+      list.build(c, box, threads);
+      EXPECT_EQ(list.id_pairs(c), NeighborList::brute_force_pairs(c, box, list.skin)) << "trial " << trial;
+    }
+  }
+}
