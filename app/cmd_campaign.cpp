@@ -1,4 +1,6 @@
 // grains campaign / grains query: the campaign manager's commands (campaign/).
+#include <unistd.h>
+
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -64,6 +66,7 @@ int campaign_run(const CampaignArgs& a) {
   if (a.max_attempts > 0) ov.max_attempts = a.max_attempts;
   SchedulerOptions options = scheduler_options(spec, ov, available_cores());
   options.progress = !a.quiet;
+  options.progress_every_seconds = ::isatty(2) ? 5 : 15;  // fewer lines in a log file
   const std::string db = a.db.empty() ? spec.database_path() : a.db;
   Store store(db, Store::Access::Write);
   const RegisterReport reg = store.register_campaign(spec, jobs);

@@ -202,8 +202,9 @@ Scheduler::Start Scheduler::start_job(const JobRow& row) {
     return Start::Ingested;
   }
   if (!resume) {
+    std::error_code ignored;  // what cannot be removed makes the run fail, with its error kept
     for (const char* f : {job_files::summary, job_files::timeseries, job_files::checkpoint, job_files::progress})
-      fs::remove(dir + "/" + f);
+      fs::remove(dir + "/" + f, ignored);
     write_atomically(dir + "/" + job_files::scene, runnable_scene(store_.job_scene(row.id), opt_.threads_per_job).dump(2) + "\n");
   }
 
@@ -262,7 +263,8 @@ void Scheduler::handle_exit(Running& r, const ExitStatus& status) {
   }
   if (r.resumed && status.exited() && (status.code == 4 || status.code == 2)) {
     // The checkpoint cannot be used (other version, truncated, ...): start again from the scene.
-    fs::remove(dir + "/" + job_files::checkpoint);
+    std::error_code ignored;
+    fs::remove(dir + "/" + job_files::checkpoint, ignored);
     store_.release(r.job, owner_, "checkpoint_refused", status.as_int());
     if (auto row = store_.job(id)) unfinished_[id] = *row;
     if (!stop_signal_) queue_.insert(queue_.begin(), id);
@@ -352,12 +354,10 @@ std::string Scheduler::eta_text() const {
     const double work = w == work_.end() ? NAN : w->second;
     if (progress && (*progress)["eta_seconds"].is_number() && (*progress)["eta_seconds"].get<double>() >= 0) {
       remaining += (*progress)["eta_seconds"].get<double>();
-      if ((*progress)["steps_per_second"].is_number() && std::isfinite(work)) {
-        const nlohmann::json* n = find_path(store_.job_scene(r.job.id), "particles.count");
-        if (n && n->is_number()) {
-          progress_speed += (*progress)["steps_per_second"].get<double>() * n->get<double>();
-          ++progress_jobs;
-        }
+      const auto n = particles_.find(r.job.id);
+      if ((*progress)["steps_per_second"].is_number() && n != particles_.end() && std::isfinite(n->second)) {
+        progress_speed += (*progress)["steps_per_second"].get<double>() * n->second;
+        ++progress_jobs;
       }
     } else {
       pending_estimate.emplace_back(work, &r);
@@ -399,9 +399,16 @@ RunReport Scheduler::run() {
   const std::vector<JobRow> unfinished = store_.unfinished_jobs(spec_.name);
   for (const JobRow& row : unfinished) unfinished_[row.id] = row;
   {
-    std::map<std::string, double> point_work;
-    for (const auto& [sp, scene] : store_.unfinished_state_points(spec_.name)) point_work[sp] = expected_work(scene);
-    for (const JobRow& row : unfinished) work_[row.id] = point_work.count(row.state_point_id) ? point_work[row.state_point_id] : NAN;
+    std::map<std::string, std::pair<double, double>> point;  // expected work, particles
+    for (const auto& [sp, scene] : store_.unfinished_state_points(spec_.name)) {
+      const nlohmann::json* n = find_path(scene, "particles.count");
+      point[sp] = {expected_work(scene), n && n->is_number() ? n->get<double>() : NAN};
+    }
+    for (const JobRow& row : unfinished) {
+      const auto it = point.find(row.state_point_id);
+      work_[row.id] = it == point.end() ? NAN : it->second.first;
+      particles_[row.id] = it == point.end() ? NAN : it->second.second;
+    }
   }
   const Recovery first = recover_stale();
   for (const JobRow& row : unfinished) {

@@ -99,6 +99,7 @@ class Scheduler {
   std::map<std::string, JobRow> unfinished_;  // this campaign's jobs not done, by id
   std::vector<std::string> queue_;            // ids to start, front first
   std::map<std::string, double> work_;        // expected_work of each unfinished job
+  std::map<std::string, double> particles_;   // and its number of particles
   double finished_work_ = 0, finished_seconds_ = 0;  // of the fresh runs that finished here
   RunReport report_;
   int stop_signal_ = 0;

@@ -211,6 +211,19 @@ TEST(CampaignSpec, BaseSceneFileIsReadRelativeToTheCampaignFile) {
   EXPECT_EQ(spec.database_path(), "results/file.sqlite");
 }
 
+TEST(CampaignSpec, TheShippedCampaignAndTheGuidesExampleAreValid) {
+  const CampaignSpec shipped = load_campaign_file(std::string(GRAINS_SOURCE_DIR) + "/campaigns/default.json");
+  EXPECT_EQ(shipped.name, "default");
+  EXPECT_EQ(expand(shipped).size(), shipped.job_count());
+  EXPECT_EQ(shipped.job_count(), 10u);
+  const std::string guide = testing::read_text(std::string(GRAINS_SOURCE_DIR) + "/docs/campaign.md");
+  const std::size_t start = guide.find("```json\n");
+  ASSERT_NE(start, std::string::npos);
+  const std::size_t end = guide.find("```", start + 8);
+  const CampaignSpec example = parse_campaign(nlohmann::json::parse(guide.substr(start + 8, end - start - 8)));
+  EXPECT_EQ(expand(example).size(), 3u * 5u * 30u);
+}
+
 TEST(CampaignSpec, ConcurrentJobsTimesThreadsMustFitTheCores) {
   nlohmann::json doc = tiny_campaign("cores");
   doc["resources"] = {{"concurrent_jobs", 4}, {"threads_per_job", 1}};
