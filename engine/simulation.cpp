@@ -145,6 +145,7 @@ void Simulation::step(bool with_stress) {
   ++step_;
   time_ += dt;
   strain_ += box_.shear_rate * dt;
+  if (lubrication_) lubrication_->invalidate_geometry();
   if (!dr.finite) unstable("a position or velocity is no longer finite");
   const bool protocol_stress = protocol_->needs_stress_every_step();
   const bool stress = with_stress || protocol_stress || audit_;
@@ -156,7 +157,7 @@ void Simulation::step(bool with_stress) {
   if (lubrication_)
     for (int c = 0; c < 9; ++c) virial[c] += lub_stats_.virial[c];
   if (audit_) audit_->add_boundary_work(particles_, box_, virial, dt);
-  const double ly_before = box_.ly;
+  const double ly_before = box_.ly, rate_before = box_.shear_rate;
   if (protocol_stress) {
     const StressTensor s = pair_stress(virial, box_.volume());
     protocol_->update(particles_, box_, &s, dt);
@@ -164,6 +165,7 @@ void Simulation::step(bool with_stress) {
     protocol_->update(particles_, box_, nullptr, dt);
   }
   if (audit_) audit_->add_volume_work(box_.ly / ly_before, virial, particles_, box_);
+  if (lubrication_ && (box_.ly != ly_before || box_.shear_rate != rate_before)) lubrication_->invalidate_geometry();
 }
 
 void Simulation::save_state(BinaryWriter& w) const {

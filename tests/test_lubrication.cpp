@@ -49,6 +49,7 @@ SqueezeRun squeeze(LubricationParams::Scheme scheme, double dt, double force, do
     };
     half();
     for (int i = 0; i < 2; ++i) p.body[i].x += dt * p.body[i].vx;
+    lub.invalidate_geometry();
     half();
     t += dt;
   }

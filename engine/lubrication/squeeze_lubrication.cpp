@@ -47,6 +47,7 @@ void SqueezeLubrication::collect(const ParticleState& p, const LeesEdwardsBox& b
 void SqueezeLubrication::add_forces(ParticleState& p, const LeesEdwardsBox& box, const NeighborList& list,
                                     bool with_stress, LubricationStepStats& stats) {
   collect(p, box, list);
+  geometry_valid_ = false;
   stats = LubricationStepStats{};
   stats.pairs = static_cast<long>(li_.size());
   for (std::size_t k = 0; k < li_.size(); ++k) {
@@ -97,33 +98,76 @@ void SqueezeLubrication::apply(const Eigen::VectorXd& v, Eigen::VectorXd& out, d
 
 void SqueezeLubrication::implicit_update(ParticleState& p, const LeesEdwardsBox& box, const NeighborList& list,
                                          double dt, bool with_stress, LubricationStepStats& stats) {
-  collect(p, box, list);
+  const std::size_t n = p.size(), dim = 3 * n;
+  // The geometry (pairs in range, kappa/h, the block preconditioner) is shared by the second
+  // half kick of a step and the first of the next, unless something moved in between.
+  if (!geometry_valid_ || dt != geometry_h_ || static_cast<std::size_t>(x_.size()) != dim) {
+    collect(p, box, list);
+    if (static_cast<std::size_t>(x_.size()) != dim) {
+      mass_.resize(dim);
+      drag_.resize(n);
+      x_.resize(dim);
+      b_.resize(dim);
+      r_.resize(dim);
+      z_.resize(dim);
+      q_.resize(dim);
+      s_.resize(dim);
+      block_inv_.resize(n);
+    }
+    for (std::size_t i = 0; i < n; ++i) {
+      const Body& q = p.body[i];
+      mass_[3 * i] = mass_[3 * i + 1] = mass_[3 * i + 2] = q.mass;
+      drag_[i] = p_.stokes_drag ? 6.0 * std::numbers::pi * p_.viscosity * q.radius : 0.0;
+      block_inv_[i] = Eigen::Matrix3d::Identity() * (q.mass + dt * drag_[i]);
+    }
+    for (std::size_t k = 0; k < li_.size(); ++k) {
+      const Vec3& nn = n_[k];
+      const Eigen::Vector3d e(nn.x, nn.y, nn.z);
+      const Eigen::Matrix3d nnT = dt * c_[k] * e * e.transpose();
+      block_inv_[li_[k]] += nnT;
+      block_inv_[lj_[k]] += nnT;
+    }
+    for (std::size_t i = 0; i < n; ++i) block_inv_[i] = block_inv_[i].inverse().eval();
+    // Pairs by particle, for the symmetric Gauss-Seidel preconditioner: lower_ lists for each
+    // particle the pairs whose other member comes earlier.
+    lower_start_.assign(n + 1, 0);
+    for (std::size_t k = 0; k < li_.size(); ++k) ++lower_start_[std::max(li_[k], lj_[k]) + 1];
+    for (std::size_t i = 0; i < n; ++i) lower_start_[i + 1] += lower_start_[i];
+    lower_pair_.resize(li_.size());
+    {
+      std::vector<std::int32_t>& fill = fill_;
+      fill.assign(lower_start_.begin(), lower_start_.end() - 1);
+      for (std::size_t k = 0; k < li_.size(); ++k) lower_pair_[fill[std::max(li_[k], lj_[k])]++] = static_cast<std::int32_t>(k);
+    }
+    upper_start_.assign(n + 1, 0);
+    for (std::size_t k = 0; k < li_.size(); ++k) ++upper_start_[std::min(li_[k], lj_[k]) + 1];
+    for (std::size_t i = 0; i < n; ++i) upper_start_[i + 1] += upper_start_[i];
+    upper_pair_.resize(li_.size());
+    {
+      std::vector<std::int32_t>& fill = fill_;
+      fill.assign(upper_start_.begin(), upper_start_.end() - 1);
+      for (std::size_t k = 0; k < li_.size(); ++k) upper_pair_[fill[std::min(li_[k], lj_[k])]++] = static_cast<std::int32_t>(k);
+    }
+    sgs_.resize(li_.size());
+    for (std::size_t k = 0; k < li_.size(); ++k) sgs_[k] = {static_cast<std::int32_t>(k), dt * c_[k], n_[k].x, n_[k].y, n_[k].z};
+    block_inv_flat_.resize(9 * n);
+    for (std::size_t i = 0; i < n; ++i)
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) block_inv_flat_[9 * i + 3 * a + b] = block_inv_[i](a, b);
+    geometry_valid_ = true;
+    geometry_h_ = dt;
+  }
   stats = LubricationStepStats{};
   stats.pairs = static_cast<long>(li_.size());
-  const std::size_t n = p.size(), dim = 3 * n;
-  if (static_cast<std::size_t>(x_.size()) != dim) {
-    mass_.resize(dim);
-    drag_.resize(n);
-    x_.resize(dim);
-    b_.resize(dim);
-    r_.resize(dim);
-    z_.resize(dim);
-    q_.resize(dim);
-    s_.resize(dim);
-    block_inv_.resize(n);
-  }
   // b = M v + dt (drag u_inf - sum_pairs c (n . shift) n), x0 = v.
   for (std::size_t i = 0; i < n; ++i) {
     const Body& q = p.body[i];
-    mass_[3 * i] = mass_[3 * i + 1] = mass_[3 * i + 2] = q.mass;
-    drag_[i] = p_.stokes_drag ? 6.0 * std::numbers::pi * p_.viscosity * q.radius : 0.0;
     x_[3 * i] = q.vx;
     x_[3 * i + 1] = q.vy;
     x_[3 * i + 2] = q.vz;
     b_[3 * i] = q.mass * q.vx + dt * drag_[i] * box.shear_rate * q.y;
     b_[3 * i + 1] = q.mass * q.vy;
     b_[3 * i + 2] = q.mass * q.vz;
-    block_inv_[i] = Eigen::Matrix3d::Identity() * (q.mass + dt * drag_[i]);
   }
   for (std::size_t k = 0; k < li_.size(); ++k) {
     const std::size_t i = li_[k], j = lj_[k];
@@ -135,20 +179,50 @@ void SqueezeLubrication::implicit_update(ParticleState& p, const LeesEdwardsBox&
     b_[3 * j] -= s * nn.x;
     b_[3 * j + 1] -= s * nn.y;
     b_[3 * j + 2] -= s * nn.z;
-    const Eigen::Vector3d e(nn.x, nn.y, nn.z);
-    const Eigen::Matrix3d nnT = dt * c_[k] * e * e.transpose();
-    block_inv_[i] += nnT;
-    block_inv_[j] += nnT;
   }
-  for (std::size_t i = 0; i < n; ++i) block_inv_[i] = block_inv_[i].inverse().eval();
-  auto precondition = [&](const Eigen::VectorXd& in, Eigen::VectorXd& out) {
-    for (std::size_t i = 0; i < n; ++i) out.segment<3>(3 * i) = block_inv_[i] * in.segment<3>(3 * i);
+  // Symmetric block Gauss-Seidel, M = (D + L) D^-1 (D + U) with 3x3 particle blocks D and the
+  // rank-one pair blocks A_ij = -dt c n n^T: a forward and a backward sweep.
+  const double* __restrict inv = block_inv_flat_.data();
+  auto precondition = [&](const Eigen::VectorXd& in, Eigen::VectorXd& out_vec) {
+    double* __restrict out = out_vec.data();
+    const double* __restrict r = in.data();
+    auto sweep_pairs = [&](const std::int32_t* start, const std::int32_t* entries, std::size_t i, double acc[3]) {
+      for (std::int32_t q = start[i]; q < start[i + 1]; ++q) {
+        const SgsEntry& e = sgs_[entries[q]];
+        const std::size_t o = 3 * static_cast<std::size_t>(li_[e.pair] == static_cast<std::int32_t>(i) ? lj_[e.pair] : li_[e.pair]);
+        const double w = e.hc * (e.nx * out[o] + e.ny * out[o + 1] + e.nz * out[o + 2]);
+        acc[0] += w * e.nx;
+        acc[1] += w * e.ny;
+        acc[2] += w * e.nz;
+      }
+    };
+    for (std::size_t i = 0; i < n; ++i) {
+      double acc[3] = {r[3 * i], r[3 * i + 1], r[3 * i + 2]};
+      sweep_pairs(lower_start_.data(), lower_pair_.data(), i, acc);
+      const double* m = inv + 9 * i;
+      out[3 * i] = m[0] * acc[0] + m[1] * acc[1] + m[2] * acc[2];
+      out[3 * i + 1] = m[3] * acc[0] + m[4] * acc[1] + m[5] * acc[2];
+      out[3 * i + 2] = m[6] * acc[0] + m[7] * acc[1] + m[8] * acc[2];
+    }
+    // out holds y = (D+L)^-1 in; the backward sweep solves (D+U) z = D y:
+    // z_i = y_i + D_i^-1 sum over later neighbours o of dt c n (n . z_o).
+    for (std::size_t i = n; i-- > 0;) {
+      double acc[3] = {0, 0, 0};
+      sweep_pairs(upper_start_.data(), upper_pair_.data(), i, acc);
+      const double* m = inv + 9 * i;
+      out[3 * i] += m[0] * acc[0] + m[1] * acc[1] + m[2] * acc[2];
+      out[3 * i + 1] += m[3] * acc[0] + m[4] * acc[1] + m[5] * acc[2];
+      out[3 * i + 2] += m[6] * acc[0] + m[7] * acc[1] + m[8] * acc[2];
+    }
   };
 
   // Preconditioned conjugate gradients.
   apply(x_, q_, dt);
   r_ = b_ - q_;
-  const double bnorm = std::max(b_.norm(), 1e-300);
+  // Converged when the residual has fallen by `tolerance` from its start: the start is the
+  // lubrication force of this half step on the unlubricated velocities (times h), so the
+  // velocity error is a fraction `tolerance` of what lubrication changes in one step.
+  const double bnorm = std::max(r_.norm(), 1e-300);
   precondition(r_, z_);
   s_ = z_;
   double rz = r_.dot(z_);

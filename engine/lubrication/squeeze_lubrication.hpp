@@ -9,7 +9,7 @@
 // explicit update needs dt ~ 1e-3 / eta. The implicit scheme treats it by backward Euler on
 // the velocities: (M + dt R) v' = M v + dt b, where R is the (sparse, symmetric positive
 // semi-definite) resistance of the pairs in range and b carries the Lees-Edwards velocity
-// jumps; solved matrix-free by conjugate gradients with a 3x3 block-Jacobi preconditioner,
+// jumps; solved matrix-free by conjugate gradients with a symmetric block Gauss-Seidel preconditioner,
 // warm-started from v. It is stable at any dt and reaches the overdamped balance R v = F in
 // one step. The explicit scheme is kept for comparison. (A sequential pairwise scheme —
 // exact two-body updates swept over the pairs, Shardlow's splitting — was tried and dropped:
@@ -33,7 +33,7 @@ struct LubricationParams {
   double h_min = 1e-3;
   double h_max = 0.05;
   Scheme scheme = Scheme::Implicit;
-  double tolerance = 1e-8;  // relative residual of the implicit solve
+  double tolerance = 1e-3;  // implicit solve: residual reduction from the warm start
   int max_iterations = 500;
   bool stokes_drag = false;
 };
@@ -62,6 +62,9 @@ class SqueezeLubrication {
   void implicit_update(ParticleState& p, const LeesEdwardsBox& box, const NeighborList& list, double dt,
                        bool with_stress, LubricationStepStats& stats);
 
+  // Positions, the neighbour list or the box changed: the cached geometry is stale.
+  void invalidate_geometry() { geometry_valid_ = false; }
+
   // Largest explicit time step that is stable for a pair at h_min (tightest pair of the scene).
   static double explicit_time_step_limit(const LubricationParams& p, double r_min, double density);
 
@@ -70,6 +73,8 @@ class SqueezeLubrication {
   void apply(const Eigen::VectorXd& v, Eigen::VectorXd& out, double dt) const;  // out = (M + dt R) v
 
   LubricationParams p_;
+  bool geometry_valid_ = false;
+  double geometry_h_ = 0;
   // Pairs in range this step.
   std::vector<std::int32_t> li_, lj_;
   std::vector<Vec3> n_, d_;
@@ -77,6 +82,13 @@ class SqueezeLubrication {
   // Solver work vectors (kept between steps: no allocation in the step loop).
   Eigen::VectorXd mass_, drag_, x_, b_, r_, z_, q_, s_;
   std::vector<Eigen::Matrix3d> block_inv_;
+  std::vector<std::int32_t> lower_start_, lower_pair_, upper_start_, upper_pair_, fill_;
+  struct SgsEntry {
+    std::int32_t pair;
+    double hc, nx, ny, nz;
+  };
+  std::vector<SgsEntry> sgs_;
+  std::vector<double> block_inv_flat_;
 };
 
 }  // namespace grains

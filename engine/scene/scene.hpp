@@ -59,7 +59,7 @@ struct Scene {
   struct Lubrication {
     double viscosity = 1.0, h_min = 1e-3, h_max = 0.05;
     std::string scheme = "implicit";  // implicit | explicit
-    double tolerance = 1e-8;
+    double tolerance = 1e-3;
     bool stokes_drag = false;
   };
   std::optional<Lubrication> lubrication;  // absent: dry
