@@ -267,7 +267,7 @@ void Scheduler::handle_exit(Running& r, const ExitStatus& status) {
     fs::remove(dir + "/" + job_files::checkpoint, ignored);
     store_.release(r.job, owner_, "checkpoint_refused", status.as_int());
     if (auto row = store_.job(id)) unfinished_[id] = *row;
-    if (!stop_signal_) queue_.insert(queue_.begin(), id);
+    if (!stop_signal_) queue_.push_front(id);
     log() << "[campaign " << spec_.name << "] job " << short_id(id) << ": checkpoint refused (" << status.describe()
           << "), starting it again from its scene\n";
     return;
@@ -422,10 +422,11 @@ RunReport Scheduler::run() {
     const StateCounts c = store_.counts(spec_.name);
     log() << "[campaign " << spec_.name << "] " << c.total << " jobs: " << c.get(job_state::done) << " done, "
           << queue_.size() << " to run";
-    if (c.get(job_state::failed) > static_cast<std::int64_t>(std::count_if(queue_.begin(), queue_.end(), [&](const std::string& id) {
-          return unfinished_[id].state == job_state::failed;
-        })))
-      log() << ", some failed " << opt_.max_attempts << " times (not retried; see grains campaign status)";
+    const auto exhausted = std::count_if(unfinished_.begin(), unfinished_.end(), [&](const auto& j) {
+      return j.second.state == job_state::failed && j.second.attempts >= opt_.max_attempts;
+    });
+    if (exhausted > 0)
+      log() << ", " << exhausted << " failed " << opt_.max_attempts << " times (not retried: see grains campaign status)";
     if (first.elsewhere) log() << ", " << first.elsewhere << " held by another campaign process";
     log() << "; " << opt_.concurrent_jobs << " at a time x " << opt_.threads_per_job << " thread"
           << (opt_.threads_per_job > 1 ? "s" : "") << (features_.resume ? "" : " (this grains cannot resume runs yet)")
@@ -440,7 +441,7 @@ RunReport Scheduler::run() {
     if (!stop_signal_) {
       while (static_cast<int>(running_.size()) < opt_.concurrent_jobs && !queue_.empty()) {
         const std::string id = queue_.front();
-        queue_.erase(queue_.begin());
+        queue_.pop_front();
         const auto it = unfinished_.find(id);
         if (it == unfinished_.end()) continue;
         if (start_job(it->second) == Start::Busy) deferred.push_back(id);

@@ -4,6 +4,7 @@
 // line with an ETA, and a clean stop on SIGINT/SIGTERM (running jobs are signalled so they
 // checkpoint; their runs are recorded as interrupted and resume next time). Running the same
 // campaign again is the resume.
+#include <deque>
 #include <iosfwd>
 #include <map>
 #include <optional>
@@ -97,7 +98,7 @@ class Scheduler {
   ProcessIdentity owner_;
   std::map<pid_t, Running> running_;
   std::map<std::string, JobRow> unfinished_;  // this campaign's jobs not done, by id
-  std::vector<std::string> queue_;            // ids to start, front first
+  std::deque<std::string> queue_;             // ids to start, front first
   std::map<std::string, double> work_;        // expected_work of each unfinished job
   std::map<std::string, double> particles_;   // and its number of particles
   double finished_work_ = 0, finished_seconds_ = 0;  // of the fresh runs that finished here

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The campaign demo: set-up (packages, Release build), then the default campaign
-# (campaigns/default.json: mu(I) and phi(I) at one normal stress, 5 shear rates x 2 seeds,
-# about five minutes on 2 cores) and its table of ensemble averages with error bars.
+# (campaigns/default.json: mu(I) and phi(I) at one normal stress, 4 shear rates x 3 seeds,
+# about three minutes on 2 idle cores) and its table of ensemble averages with error bars.
 # Running it again resumes: done jobs are skipped, interrupted ones continue.
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -215,7 +215,7 @@ TEST(CampaignSpec, TheShippedCampaignAndTheGuidesExampleAreValid) {
   const CampaignSpec shipped = load_campaign_file(std::string(GRAINS_SOURCE_DIR) + "/campaigns/default.json");
   EXPECT_EQ(shipped.name, "default");
   EXPECT_EQ(expand(shipped).size(), shipped.job_count());
-  EXPECT_EQ(shipped.job_count(), 10u);
+  EXPECT_EQ(shipped.job_count(), 12u);
   const std::string guide = testing::read_text(std::string(GRAINS_SOURCE_DIR) + "/docs/campaign.md");
   const std::size_t start = guide.find("```json\n");
   ASSERT_NE(start, std::string::npos);
