@@ -183,15 +183,24 @@ int breakdown(const Args& a, const Scene& s) {
         kick(pi, 0.5 * dt, a.threads);
       },
       reps);
+  const double integrate_unfused_us = timed(
+      [&] {
+        kick(pi, 0.5 * dt, a.threads);
+        drift(pi, box, dt, a.threads);
+        kick(pi, 0.5 * dt, a.threads);
+      },
+      reps);
   const double sample_us = timed([&] { (void)sim.sample(); }, std::max(5L, reps / 20));
   const double every = std::max(1.0, s.run.sample_every_strain / (s.protocol.shear_rate * dt));
   std::printf(
       "{\"n\": %.0f, \"threads\": %d, \"kernel\": \"%s\", \"pairs\": %zu, \"step_us\": %.2f, \"pair_forces_us\": %.2f, "
       "\"pair_forces_with_stress_us\": %.2f, \"neighbor_build_us\": %.1f, \"builds_per_step\": %.5f, "
-      "\"neighbor_build_per_step_us\": %.2f, \"integration_us\": %.2f, \"sample_us\": %.1f, "
+      "\"neighbor_build_per_step_us\": %.2f, \"integration_us\": %.2f, \"integration_unfused_us\": %.2f, "
+      "\"sample_us\": %.1f, "
       "\"sample_per_step_us\": %.3f, \"sample_every_steps\": %.0f}\n",
       n, a.threads, ContactForces::kernel_name(forces.kernel()), list.size(), step_us, pair_us, pair_stress_us,
-      build_us, builds_per_step, build_us * builds_per_step, integrate_us, sample_us, sample_us / every, every);
+      build_us, builds_per_step, build_us * builds_per_step, integrate_us, integrate_unfused_us, sample_us,
+      sample_us / every, every);
   return 0;
 }
 

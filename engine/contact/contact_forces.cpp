@@ -212,9 +212,11 @@ void ContactForces::run(ParticleState& p, const LeesEdwardsBox& box, NeighborLis
   Vec3* __restrict force = p.force.data();
   Vec3* __restrict torque = p.torque.data();
 
+  // Beyond the L2 cache the partners' rows are prefetched some chunks ahead.
+  const std::size_t prefetch = n * (sizeof(Body) + sizeof(Wrench)) > (std::size_t{1} << 20) ? 64 : 0;
   auto pairs = [&](int r) {
     const Range R{p.body.data(), list.pair_i.data(), list.pair_j.data(), spill ? dest_j_.data() : nullptr,
-                  list.history.data(), w, first_pair_[r], first_pair_[r + 1]};
+                  list.history.data(), w, first_pair_[r], first_pair_[r + 1], prefetch};
     Accum& acc = accum_[r];
     const std::size_t from = vec ? vec(P, R, acc) : R.begin;
     if (spill)

@@ -43,6 +43,7 @@ struct Range {
   Vec3* history;
   Wrench* wrench;
   std::size_t begin, end;
+  std::size_t prefetch;  // pairs ahead to prefetch partners' rows for (0: none; all in cache)
 };
 
 // Per-thread results; the kernels add to what is there.

@@ -143,6 +143,18 @@ template <int U, bool kStress, bool kSpill>
 GRAINS_INLINE void chunks(const Consts& C, const Range& R, std::size_t k0, Carry& S) {
   const Body* __restrict body = R.body;
   Wrench* __restrict wrench = R.wrench;
+  if (R.prefetch != 0 && k0 + 8 * U + R.prefetch <= R.end) {
+    // Large systems: the partners' records and accumulator rows some chunks ahead are not in
+    // cache (sorted, they are near in index but first touched in no order a prefetcher sees).
+    const std::int32_t* pj = R.pair_j + k0 + R.prefetch;
+    const std::int32_t* dj = (kSpill ? R.dest_j : R.pair_j) + k0 + R.prefetch;
+    for (int l = 0; l < 8 * U; ++l) {
+      const char* q = reinterpret_cast<const char*>(body + pj[l]);
+      _mm_prefetch(q, _MM_HINT_T0);
+      _mm_prefetch(q + 64, _MM_HINT_T0);
+      __builtin_prefetch(wrench + dj[l], 1, 3);
+    }
+  }
   Lanes a[U], b[U];
   for (int u = 0; u < U; ++u) {
     a[u] = load_lanes(body, R.pair_i + k0 + 8 * u);
