@@ -8,6 +8,7 @@
 #include <numbers>
 
 #include "lubrication/squeeze_lubrication.hpp"
+#include "run/runner.hpp"
 #include "support/systems.hpp"
 
 using namespace grains;
@@ -112,4 +113,28 @@ TEST(Lubrication, ExplicitSchemeBlowsUpAboveItsLimitImplicitDoesNot) {
     else
       EXPECT_GT(w, 1.0);  // grew by |1 - 3*2|^50
   }
+}
+
+TEST(Lubrication, ViscousScalingSigmaXyProportionalToViscousShearRate) {
+  // phi = 0.55, St = gdot/eta << 1: in the viscous limit Sigma_xy / gdot_w is a constant, so a
+  // decade of gdot_w (eta = 0.5 -> 5 at gdot_d = 0.01) must leave it unchanged. Same packing
+  // and strain window for both, so the comparison is tighter than either error bar.
+  std::vector<double> ratio;
+  for (double eta : {0.5, 5.0}) {
+    Scene s = packed_scene(200, 0.55, 0.01, 5);
+    Scene::Lubrication l;
+    l.viscosity = eta;
+    s.lubrication = l;
+    s.run.transient_strain = 0.05;
+    s.run.measure_strain = 0.15;
+    s.run.sample_every_strain = 0.005;
+    const nlohmann::json out = Runner(s, RunOptions{"", 1, false, 0}).run();
+    ASSERT_EQ(out["outcome"], "completed");
+    ratio.push_back(out["sigma_xy"]["mean"].get<double>() / (eta * 0.01));
+    // In this limit nearly all the shear stress is hydrodynamic.
+    EXPECT_GT(out["lubrication_sigma_xy"]["mean"].get<double>(), 0.9 * out["sigma_xy"]["mean"].get<double>());
+    EXPECT_NEAR(out["stokes_number"]["mean"].get<double>(), 0.01 / eta, 1e-12);
+  }
+  EXPECT_GT(ratio[0], 1.0);  // far above the solvent's own scale
+  EXPECT_NEAR(ratio[1] / ratio[0], 1.0, 0.05) << ratio[0] << " " << ratio[1];
 }
