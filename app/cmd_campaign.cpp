@@ -200,8 +200,10 @@ void add_campaign_commands(CLI::App& app, Action& action) {
   query_cmd->add_option("db", q->db, "SQLite store of a campaign (results/<name>.sqlite)")->required();
   query_cmd->add_option("--where,-w", q->where,
                         "filter NAME OP VALUE, OP one of = != < <= > >= (repeat, or join with 'and'); names: axis names, "
-                        "seed, scene paths, results (mu, I, q.stderr, ...), job fields (state, job_id, ...)");
+                        "seed, scene paths, results (mu, I, q.stderr, ...), job fields (state, job_id, ...)")
+      ->allow_extra_args(false);  // one value per --where, so DB may follow
   query_cmd->add_option("--columns,-c", q->columns, "comma-separated columns (default: axes, seed, state and the main results)")
+      ->allow_extra_args(false)
       ->delimiter(',');
   query_cmd->add_flag("--ensemble,-e", q->ensemble,
                       "one row per state point: mean over seeds, standard error across realisations, n");

@@ -55,7 +55,12 @@ TEST(CampaignRun, RunningAgainRunsNothingAndExtendingRunsOnlyTheNewJobs) {
   ASSERT_EQ(run_grains({"query", db, "--ensemble", "--format", "csv", "--where", "shear_rate=0.02"}, dir.path("7"), &out, &err), 0) << err;
   EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 3) << out;  // header + phi 0.56, 0.58
   EXPECT_EQ(out.rfind("phi,shear_rate,n,mu,mu_stderr,I,I_stderr", 0), 0u) << out;
+  // Options before the database, each --where and --columns taking one value.
+  ASSERT_EQ(run_grains({"query", "--columns", "shear_rate,mu", "--where", "seed=1", db, "--where", "phi=0.56"}, dir.path("7b"), &out, &err), 0) << err;
+  EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 2 + 3) << out;
   // Bad input is exit 2 with the field named.
+  ASSERT_EQ(run_grains({"campaign", "run", c, "--db", db, "--jobs", "1000"}, dir.path("7c"), &out, &err), 2);
+  EXPECT_NE(err.find("--jobs: 1000 jobs x 1 threads"), std::string::npos) << err;
   ASSERT_EQ(run_grains({"query", db, "--columns", "nope"}, dir.path("8"), &out, &err), 2);
   EXPECT_NE(err.find("'nope': unknown name"), std::string::npos) << err;
   nlohmann::json bad = tiny_campaign("again");
