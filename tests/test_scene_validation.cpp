@@ -143,3 +143,12 @@ TEST(SceneValidation, CommandLineExitsNonZeroWithTheMessage) {
   EXPECT_EQ(run_grains("run /nonexistent/scene.json", err), 2);
   EXPECT_NE(err.find("cannot read"), std::string::npos) << err;
 }
+
+TEST(SceneValidation, TheSceneAsRunReloadsToItself) {
+  // Defaults are normalised like given values, so scene.json (the scene as run) reads back
+  // to exactly the same scene: a resumed run must recognise its checkpoint.
+  const Scene once = load_scene(good());
+  const Scene twice = load_scene(nlohmann::json::parse(once.json.dump()));
+  EXPECT_EQ(once.json.dump(), twice.json.dump());
+  EXPECT_TRUE(once.json["run"]["progress_every_seconds"].is_number_float());
+}

@@ -21,11 +21,11 @@ void FixedNormalStress::update(ParticleState& p, LeesEdwardsBox& box, const Stre
       good_blocks_ = std::fabs(block_sum_ / block_steps_) < p_.startup_tolerance ? good_blocks_ + 1 : 0;
       block_steps_ = 0;
       block_sum_ = 0;
-      if (good_blocks_ >= kStartupBlocks || strain_ >= p_.startup_max_strain) {
-        startup_settled_ = good_blocks_ >= kStartupBlocks;
-        startup_ = false;
-        startup_end_strain_ = strain_;
-      }
+    }
+    if (good_blocks_ >= kStartupBlocks || strain_ >= p_.startup_max_strain) {
+      startup_settled_ = good_blocks_ >= kStartupBlocks;
+      startup_ = false;
+      startup_end_strain_ = strain_;
     }
   }
   const double alpha = startup_ ? p_.startup_gain : p_.gain;

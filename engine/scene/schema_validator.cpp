@@ -222,8 +222,10 @@ void SchemaValidator::normalize_node(nlohmann::json& value, const nlohmann::json
       const nlohmann::json& s = resolve(sub);
       if (value.contains(k))
         normalize_node(value[k], s);
-      else if (s.contains("default"))
+      else if (s.contains("default")) {
         value[k] = s["default"];
+        normalize_node(value[k], s);  // a default "10" of a number field is 10.0 like any other
+      }
     }
 }
 
