@@ -18,14 +18,49 @@ BASE = {
     "run": {"dt": 0.01, "transient_strain": 0.3, "measure_strain": 1.5, "sample_every_strain": 0.005},
 }
 
-CASES = [  # (label, protocol overrides)
-    ("phi 0.55", {"type": "fixed_volume", "phi": 0.55, "shear_rate": 0.01}),
-    ("phi 0.58", {"type": "fixed_volume", "phi": 0.58, "shear_rate": 0.01}),
-    ("Syy 0.15", {"type": "fixed_normal_stress", "sigma_yy": 0.15, "shear_rate": 0.01, "gain": 0.5,
-                 "startup_gain": 5.0, "start_phi": 0.55}),
+CASES = [  # (label, protocol, viscosity, schemes)
+    ("phi 0.55 eta 1", {"type": "fixed_volume", "phi": 0.55, "shear_rate": 0.01}, 1.0,
+     [("implicit", 0.01), ("implicit", 0.005), ("implicit", 0.0025), ("implicit", 0.00125),
+      ("explicit", 2e-4), ("explicit", 1e-4)]),
+    ("phi 0.58 eta 1", {"type": "fixed_volume", "phi": 0.58, "shear_rate": 0.01}, 1.0,
+     [("implicit", 0.01), ("implicit", 0.005), ("implicit", 0.0025), ("implicit", 0.00125),
+      ("explicit", 2e-4), ("explicit", 1e-4)]),
+    ("phi 0.55 eta 10", {"type": "fixed_volume", "phi": 0.55, "shear_rate": 0.01}, 10.0,
+     [("implicit", 0.01), ("implicit", 0.005), ("implicit", 0.0025), ("implicit", 0.00125),
+      ("explicit", 2e-5)]),
+    ("Syy 0.05 eta 1", {"type": "fixed_normal_stress", "sigma_yy": 0.05, "shear_rate": 0.01, "gain": 0.5,
+                        "startup_gain": 0.5, "start_phi": 0.55}, 1.0,
+     [("implicit", 0.01), ("implicit", 0.005), ("implicit", 0.0025), ("explicit", 2e-4)]),
 ]
-SCHEMES = [("implicit", 0.01), ("implicit", 0.005), ("implicit", 0.0025),
-           ("explicit", 4e-4), ("explicit", 2e-4), ("explicit", 1e-4)]
+
+
+def scaling(grains, work):
+    """Cost of the implicit lubricated scene relative to the dry one at equal N, and its growth
+    with N: steps/s of the stepping alone (preparation excluded) over a short window."""
+    print('\n| N | dry steps/s | wet (eta = 1, implicit, dt = 0.01) steps/s | wet / dry cost | wet ns per particle-step | CG it. |')
+    print('|---|---|---|---|---|---|')
+    for n in (500, 2000, 8000):
+        res = {}
+        for wet in (False, True):
+            s = copy.deepcopy(BASE)
+            s['particles']['count'] = n
+            s['protocol'] = {"type": "fixed_volume", "phi": 0.58, "shear_rate": 0.01}
+            s['run'].update({"transient_strain": 0.05, "measure_strain": 0.1, "sample_every_strain": 0.01})
+            if wet:
+                s['lubrication'] = {'viscosity': 1.0}
+            else:
+                del s['lubrication']
+            d = os.path.join(work, 'scaling_%d_%s' % (n, 'wet' if wet else 'dry'))
+            os.makedirs(d, exist_ok=True)
+            with open(os.path.join(d, 'scene.in.json'), 'w') as f:
+                json.dump(s, f)
+            subprocess.run([grains, 'run', os.path.join(d, 'scene.in.json'), '--out', os.path.join(d, 'out'), '-q',
+                            '--threads', '1'], capture_output=True, check=True)
+            with open(os.path.join(d, 'out', 'summary.json')) as f:
+                res[wet] = json.load(f)
+        dry, wet = res[False]['steps_per_second'], res[True]['steps_per_second']
+        print('| %d | %.0f | %.0f | %.2f | %.0f | %s |' % (n, dry, wet, dry / wet, 1e9 / (wet * n),
+                                                        res[True]['lubrication']['solver_iterations_last_step']))
 
 
 def main():
@@ -33,17 +68,23 @@ def main():
     ap.add_argument('--grains', default=os.path.join(ROOT, 'build', 'app', 'grains'))
     ap.add_argument('--work', default='/tmp/grains_lubrication_cost')
     ap.add_argument('--quick', action='store_true', help='shorter windows')
+    ap.add_argument('--scaling', action='store_true', help='only the cost against the dry scene and against N')
     a = ap.parse_args()
+    if a.scaling:
+        scaling(a.grains, a.work)
+        return
     rows = []
-    for label, proto in CASES:
-        for scheme, dt in SCHEMES:
+    for label, proto, eta, schemes in CASES:
+        for scheme, dt in schemes:
             s = copy.deepcopy(BASE)
             s['protocol'] = proto
-            s['lubrication']['scheme'] = scheme
+            s['lubrication'] = {'viscosity': eta, 'scheme': scheme}
             s['run']['dt'] = dt
             if a.quick:
                 s['run']['transient_strain'], s['run']['measure_strain'] = 0.1, 0.3
-            name = '%s_%s_%g' % (label.replace(' ', ''), scheme, dt)
+            if dt < 1e-4:  # the explicit reference at high viscosity: a shorter window
+                s['run']['transient_strain'], s['run']['measure_strain'] = 0.1, 0.3
+            name = '%s_%s_%g' % (label.replace(' ', '_'), scheme, dt)
             d = os.path.join(a.work, name)
             os.makedirs(d, exist_ok=True)
             with open(os.path.join(d, 'scene.in.json'), 'w') as f:
