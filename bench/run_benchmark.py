@@ -88,6 +88,13 @@ class Bench:
         with open(path, "w") as f:
             json.dump(sc, f)
         state = os.path.join(self.out, name + ".state")
+        if os.path.exists(state):
+            # A state from another build is refused when the normalised scene changed: redo it.
+            p = subprocess.run([self.bench, "time", path, state, "--steps", "1"], stdout=subprocess.DEVNULL,
+                               stderr=subprocess.DEVNULL)
+            if p.returncode != 0:
+                log("  %s was written by another build: preparing it again" % state)
+                os.remove(state)
         if not os.path.exists(state):
             out, dt = run([self.bench, "prepare", path, state, "--strain", str(strain)])
             log("  grains prepared %s in %.0f s: %s" % (name, dt, out.strip()))
@@ -190,9 +197,11 @@ def main():
         log("  repeat %d/%d done" % (rep + 1, repeats))
 
     log("")
-    log("Medians of %d repeats (steps/s; particle-steps/s per core). Machine: %s" % (repeats, os.uname().nodename))
-    log("%-6s %-5s %-30s %12s %16s %10s %10s" % ("phi", "cores", "code", "steps/s", "p-steps/s/core", "x granular",
-                                                  "x legacy"))
+    log("Medians of %d repeats (steps/s; particle-steps/s per core; in brackets the best repeat, which on a")
+    log("shared machine is the least disturbed one). Machine: %s, %d cpus" % (repeats, os.uname().nodename,
+                                                                            os.cpu_count()))
+    log("%-6s %-5s %-30s %12s %16s %10s %10s %9s" % ("phi", "cores", "code", "steps/s", "p-steps/s/core", "x granular",
+                                                      "x legacy", "[best]"))
     summary = []
     for phi in phis:
         for threads in (1, 2):
@@ -205,15 +214,21 @@ def main():
                       zip(g, rows.get(("granular", phi, threads), []))])
             rl = med([x["steps_per_second"] / y["steps_per_second"] for x, y in
                       zip(g, rows.get(("ghh", phi, threads), []))])
-            for code, v in (("grains (%s)" % (g[0]["kernel"] if g else "?"), gs), ("LAMMPS pair granular", lg),
-                            ("LAMMPS gran/hooke/history", ll)):
+            best = {c: max([d["steps_per_second"] for d in rows.get((c, phi, threads), [])] or [float("nan")])
+                    for c in ("grains", "granular", "ghh")}
+            for code, v, c in (("grains (%s)" % (g[0]["kernel"] if g else "?"), gs, "grains"),
+                               ("LAMMPS pair granular", lg, "granular"), ("LAMMPS gran/hooke/history", ll, "ghh")):
                 if v == v:
-                    log("%-6.2f %-5d %-30s %12.0f %16.3g %10s %10s" % (
+                    log("%-6.2f %-5d %-30s %12.0f %16.3g %10s %10s %9.0f" % (
                         phi, threads, code, v, v * 2000 / threads,
-                        ("%.2f" % rg) if code.startswith("grains") and rg == rg else "",
-                        ("%.2f" % rl) if code.startswith("grains") and rl == rl else ""))
+                        ("%.2f" % rg) if c == "grains" and rg == rg else "",
+                        ("%.2f" % rl) if c == "grains" and rl == rl else "", best[c]))
+            if best["grains"] == best["grains"] and best["granular"] == best["granular"]:
+                log("%-6.2f %-5d %-30s %12s %16s %10.2f %10.2f" % (phi, threads, "  best / best", "", "",
+                                                                  best["grains"] / best["granular"],
+                                                                  best["grains"] / best["ghh"]))
             summary.append({"phi": phi, "threads": threads, "grains": gs, "granular": lg, "ghh": ll,
-                            "ratio_granular": rg, "ratio_ghh": rl})
+                            "ratio_granular": rg, "ratio_ghh": rl, "best": best})
     for phi in phis:
         one = rows.get(("grains", phi, 1), [])
         two = rows.get(("grains", phi, 2), [])

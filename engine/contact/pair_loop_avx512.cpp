@@ -309,10 +309,10 @@ GRAINS_INLINE void chunks(const Consts& C, const Range& R, std::size_t k0, Carry
       const __m512d d[3] = {dx[u], dy[u], dz[u]}, f[3] = {fx[u], fy[u], fz[u]};
       for (int r = 0; r < 3; ++r)
         for (int q = 0; q < 3; ++q) _mm512_store_pd(prod[3 * r + q], mul(d[r], f[q]));
-      for (unsigned m = touch[u]; m != 0; m &= m - 1) {
-        const int l = __builtin_ctz(m);
+      // All 8 lanes, in order and without branches: an idle lane adds a zero product, which
+      // changes no sum (the sums start at +0, so they never are -0).
+      for (int l = 0; l < 8; ++l)
         for (int q = 0; q < 9; ++q) S.vir[q] += prod[q][l];
-      }
       S.contacts += __builtin_popcount(touch[u]);
     }
   }
