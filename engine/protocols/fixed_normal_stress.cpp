@@ -10,11 +10,7 @@ void FixedNormalStress::start(LeesEdwardsBox& box) { box.shear_rate = p_.shear_r
 void FixedNormalStress::update(ParticleState& p, LeesEdwardsBox& box, const StressTensor* stress, double dt) {
   const double e = (stress->yy() - p_.sigma_yy) / p_.sigma_yy;
   strain_ += box.shear_rate * dt;
-  if (measuring_) {
-    ++measured_steps_;
-    sum_e_ += e;
-    sum_e2_ += e * e;
-  }
+  held_.add(e);
   if (startup_) {
     block_sum_ += e;
     if (++block_steps_ == kStartupBlockSteps) {
@@ -47,30 +43,23 @@ void FixedNormalStress::update(ParticleState& p, LeesEdwardsBox& box, const Stre
   box.ly = ly_new;
 }
 
-void FixedNormalStress::begin_measurement() {
-  measuring_ = true;
-  measured_steps_ = 0;
-  sum_e_ = sum_e2_ = 0;
-}
+void FixedNormalStress::begin_measurement() { held_.begin(); }
 
 nlohmann::json FixedNormalStress::report() const {
-  const double n = std::max<long>(1, measured_steps_);
-  return {{"sigma_yy_set_point", p_.sigma_yy},
-          {"mean_relative_deviation", sum_e_ / n},
-          {"rms_relative_deviation", std::sqrt(sum_e2_ / n)},
-          {"controlled_steps", measured_steps_},
+  nlohmann::json r = {{"sigma_yy_set_point", p_.sigma_yy},
           {"gain", p_.gain},
           {"startup_gain", p_.startup_gain},
           {"startup_end_strain", startup_end_strain_},
           {"startup_settled", startup_settled_},
           {"volume_step_capped_steps", capped_steps_}};
+  held_.report(r);
+  return r;
 }
 
 nlohmann::json FixedNormalStress::state() const {
   return {{"startup", startup_}, {"strain", strain_}, {"startup_end_strain", startup_end_strain_},
           {"startup_settled", startup_settled_}, {"block_steps", block_steps_}, {"block_sum", block_sum_},
-          {"good_blocks", good_blocks_}, {"measuring", measuring_}, {"measured_steps", measured_steps_},
-          {"sum_e", sum_e_}, {"sum_e2", sum_e2_}, {"capped_steps", capped_steps_}};
+          {"good_blocks", good_blocks_}, {"held", held_.state()}, {"capped_steps", capped_steps_}};
 }
 
 void FixedNormalStress::restore(const nlohmann::json& s) {
@@ -81,10 +70,7 @@ void FixedNormalStress::restore(const nlohmann::json& s) {
   block_steps_ = s.at("block_steps");
   block_sum_ = s.at("block_sum");
   good_blocks_ = s.at("good_blocks");
-  measuring_ = s.at("measuring");
-  measured_steps_ = s.at("measured_steps");
-  sum_e_ = s.at("sum_e");
-  sum_e2_ = s.at("sum_e2");
+  held_.restore(s.at("held"));
   capped_steps_ = s.at("capped_steps");
 }
 

@@ -7,6 +7,7 @@
 // ends when the block-mean relative error stays below a tolerance, is reported, and is
 // excluded from the averages.
 #include "protocols/protocol.hpp"
+#include "protocols/set_point_statistics.hpp"
 
 namespace grains {
 
@@ -46,9 +47,7 @@ class FixedNormalStress final : public Protocol {
   long block_steps_ = 0;
   double block_sum_ = 0;
   int good_blocks_ = 0;
-  bool measuring_ = false;
-  long measured_steps_ = 0;
-  double sum_e_ = 0, sum_e2_ = 0;
+  SetPointStatistics held_;
   long capped_steps_ = 0;
 };
 

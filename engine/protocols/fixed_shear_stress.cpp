@@ -10,11 +10,7 @@ void FixedShearStress::update(ParticleState& p, LeesEdwardsBox& box, const Stres
   const double sxy = stress->xy();
   const double e = (p_.sigma_xy - sxy) / p_.sigma_xy;
   time_ += dt;
-  if (measuring_) {
-    ++measured_steps_;
-    sum_e_ += e;
-    sum_e2_ += e * e;
-  }
+  held_.add(-e);
   // Arrest test over consecutive windows of fixed duration.
   window_time_ += dt;
   window_strain_ += box.shear_rate * dt;
@@ -35,21 +31,14 @@ void FixedShearStress::update(ParticleState& p, LeesEdwardsBox& box, const Stres
   box.shear_rate = std::max(0.0, box.shear_rate + p_.gain * p_.initial_shear_rate * dt * e);
 }
 
-void FixedShearStress::begin_measurement() {
-  measuring_ = true;
-  measured_steps_ = 0;
-  sum_e_ = sum_e2_ = 0;
-}
+void FixedShearStress::begin_measurement() { held_.begin(); }
 
 nlohmann::json FixedShearStress::report() const {
-  const double n = std::max<long>(1, measured_steps_);
   nlohmann::json r = {{"sigma_xy_set_point", p_.sigma_xy},
-                      {"mean_relative_deviation", -sum_e_ / n},
-                      {"rms_relative_deviation", std::sqrt(sum_e2_ / n)},
-                      {"controlled_steps", measured_steps_},
                       {"gain", p_.gain},
                       {"initial_shear_rate", p_.initial_shear_rate},
                       {"arrested", arrested_}};
+  held_.report(r);
   if (arrested_) {
     r["arrest_time"] = arrest_time_;
     r["arrest_mean_shear_rate"] = arrest_mean_rate_;
@@ -62,8 +51,7 @@ nlohmann::json FixedShearStress::state() const {
   return {{"window_time", window_time_}, {"window_strain", window_strain_}, {"window_stress", window_stress_},
           {"window_steps", window_steps_}, {"arrested", arrested_}, {"arrest_time", arrest_time_},
           {"arrest_mean_rate", arrest_mean_rate_}, {"arrest_mean_stress", arrest_mean_stress_},
-          {"time", time_}, {"measuring", measuring_}, {"measured_steps", measured_steps_},
-          {"sum_e", sum_e_}, {"sum_e2", sum_e2_}};
+          {"time", time_}, {"held", held_.state()}};
 }
 
 void FixedShearStress::restore(const nlohmann::json& s) {
@@ -76,10 +64,7 @@ void FixedShearStress::restore(const nlohmann::json& s) {
   arrest_mean_rate_ = s.at("arrest_mean_rate");
   arrest_mean_stress_ = s.at("arrest_mean_stress");
   time_ = s.at("time");
-  measuring_ = s.at("measuring");
-  measured_steps_ = s.at("measured_steps");
-  sum_e_ = s.at("sum_e");
-  sum_e2_ = s.at("sum_e2");
+  held_.restore(s.at("held"));
 }
 
 }  // namespace grains

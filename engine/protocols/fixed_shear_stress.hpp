@@ -6,6 +6,7 @@
 // over a window collapsing below arrest_fraction * gdot_0 while the stress misses the set
 // point — is detected and reported as the outcome of the run.
 #include "protocols/protocol.hpp"
+#include "protocols/set_point_statistics.hpp"
 
 namespace grains {
 
@@ -36,9 +37,7 @@ class FixedShearStress final : public Protocol {
   bool arrested_ = false;
   double arrest_time_ = -1, arrest_mean_rate_ = 0, arrest_mean_stress_ = 0;
   double time_ = 0;
-  bool measuring_ = false;
-  long measured_steps_ = 0;
-  double sum_e_ = 0, sum_e2_ = 0;
+  SetPointStatistics held_;
 };
 
 }  // namespace grains
