@@ -102,8 +102,11 @@ class Bench:
 
     def grains_time(self, scene_path, state, steps, threads, label):
         cpus = "0" if threads == 1 else "0,1"
+        env = dict(os.environ)
+        if self.a.omp_wait != "default":
+            env["OMP_WAIT_POLICY"] = self.a.omp_wait
         out, _ = run(["taskset", "-c", cpus, self.bench, "time", scene_path, state, "--steps", str(steps),
-                      "--threads", str(threads)])
+                      "--threads", str(threads)], env=env)
         d = json.loads(out.strip().splitlines()[-1])
         self.record(code="grains", label=label, **d)
         return d
@@ -127,7 +130,10 @@ class Bench:
             cmd = ["taskset", "-c", "0"] + cmd
         else:
             cmd = [self.mpirun, "--allow-run-as-root", "-np", str(ranks), "--bind-to", "core"] + cmd
-        run(cmd, cwd=self.lmpdir)
+        env = dict(os.environ)
+        if self.a.omp_wait == "passive":
+            env["OMPI_MCA_mpi_yield_when_idle"] = "1"  # the MPI counterpart: ranks yield while waiting
+        run(cmd, cwd=self.lmpdir, env=env)
         text = open(os.path.join(self.lmpdir, logf)).read()
         m = re.search(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms", text)
         if not m:
@@ -157,6 +163,10 @@ def main():
     ap.add_argument("--lmp-skin", type=float, default=0.3, help="LAMMPS neighbour skin (its best here: see docs)")
     ap.add_argument("--no-sweep", action="store_true", help="skip the N sweep")
     ap.add_argument("--no-lammps", action="store_true")
+    ap.add_argument("--omp-wait", choices=["passive", "active", "default"], default="passive",
+                    help="OMP_WAIT_POLICY of grains (and MPI yield for LAMMPS with passive). On a shared, busy "
+                         "machine waiting threads must yield, or a two-thread step waits for a descheduled "
+                         "thread at every barrier; on a quiet one 'active' may be faster")
     a = ap.parse_args()
     a.lammps = os.path.abspath(a.lammps)
     quick = a.quick
@@ -197,9 +207,8 @@ def main():
         log("  repeat %d/%d done" % (rep + 1, repeats))
 
     log("")
-    log("Medians of %d repeats (steps/s; particle-steps/s per core; in brackets the best repeat, which on a")
-    log("shared machine is the least disturbed one). Machine: %s, %d cpus" % (repeats, os.uname().nodename,
-                                                                            os.cpu_count()))
+    log("Medians of %d repeats (steps/s; particle-steps/s per core; [best]: the best repeat, which on a" % repeats)
+    log("shared machine is the least disturbed one). Machine: %s, %d cpus" % (os.uname().nodename, os.cpu_count()))
     log("%-6s %-5s %-30s %12s %16s %10s %10s %9s" % ("phi", "cores", "code", "steps/s", "p-steps/s/core", "x granular",
                                                       "x legacy", "[best]"))
     summary = []
