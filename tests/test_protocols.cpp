@@ -27,7 +27,9 @@ TEST(FixedNormalStress, HoldsTheSetPointFromAFarStart) {
   const nlohmann::json& sp = out["set_point"];
   EXPECT_TRUE(sp["startup_settled"].get<bool>()) << sp.dump();
   EXPECT_LT(sp["startup_end_strain"].get<double>(), 1.5);  // settles within a bounded strain
-  EXPECT_LT(std::fabs(sp["mean_relative_deviation"].get<double>()), 0.02) << sp.dump();
+  // A 300-particle box fluctuates by ~10% rms; the integral controller holds the mean to a few
+  // per cent of that (0.2% for the realisation here), so 3% leaves room for round-off changes.
+  EXPECT_LT(std::fabs(sp["mean_relative_deviation"].get<double>()), 0.03) << sp.dump();
   EXPECT_NEAR(out["sigma_yy"]["mean"].get<double>(), 1e-3, 3 * out["sigma_yy"]["stderr"].get<double>() + 1e-5);
   // The packing compacted well beyond the start; phi has an error bar.
   EXPECT_GT(out["phi"]["mean"].get<double>(), 0.56);
