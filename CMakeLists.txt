@@ -46,6 +46,7 @@ add_custom_target(grains_version
 
 add_subdirectory(engine)
 add_subdirectory(campaign)
+add_subdirectory(analysis)
 add_subdirectory(app)
 
 if(GRAINS_BUILD_TESTS)

@@ -11,5 +11,6 @@ using Action = std::function<int()>;
 
 void add_run_command(CLI::App& app, Action& action);       // app/cmd_run.cpp
 void add_campaign_commands(CLI::App& app, Action& action);  // app/cmd_campaign.cpp: campaign, query
+void add_analysis_commands(CLI::App& app, Action& action);  // app/cmd_analysis.cpp: analyse, plot
 
 }  // namespace grains::cli

@@ -13,6 +13,7 @@ int main(int argc, char** argv) {
   grains::cli::Action action;
   grains::cli::add_run_command(app, action);
   grains::cli::add_campaign_commands(app, action);
+  grains::cli::add_analysis_commands(app, action);
   CLI11_PARSE(app, argc, argv);
   try {
     return action ? action() : 0;

@@ -108,6 +108,26 @@ CREATE TABLE IF NOT EXISTS timeseries(
   row    INTEGER NOT NULL,  -- row of timeseries.csv (0 = first data row)
   PRIMARY KEY (job_id, row)
 ) WITHOUT ROWID;
+-- Banding profiles (scene observables.profiles): one row per sample and slab of the job's
+-- profiles_y.csv / profiles_z.csv, kept like its time series (store.timeseries).
+CREATE TABLE IF NOT EXISTS profiles(
+  job_id          TEXT NOT NULL REFERENCES jobs,
+  axis            TEXT NOT NULL,     -- y | z: the slab normal
+  row             INTEGER NOT NULL,  -- row of profiles_<axis>.csv (0 = first data row)
+  step            INTEGER,
+  strain          REAL,
+  measured        INTEGER,
+  bin             INTEGER,
+  position        REAL,
+  count           INTEGER,
+  phi             REAL,
+  velocity_x      REAL,
+  shear_rate      REAL,
+  inertial_number REAL,
+  sigma_xy        REAL,
+  sigma_yy        REAL,
+  PRIMARY KEY (job_id, axis, row)
+) WITHOUT ROWID;
 
 -- Each job's scene, complete.
 CREATE VIEW IF NOT EXISTS job_scenes AS
@@ -489,6 +509,8 @@ bool Store::finish_done(const ClaimedJob& job, const ProcessIdentity& owner, con
     }
   }
 
+  store_profiles(job.id, timeseries_mode);
+
   Statement upd = db_.prepare(
       "UPDATE jobs SET state = 'done', attempts = attempts + 1, ended_at = ?5, code_version = ?6, error = NULL, "
       "owner_host = NULL, owner_pid = NULL, owner_start = NULL, child_pid = NULL" +
@@ -500,6 +522,39 @@ bool Store::finish_done(const ClaimedJob& job, const ProcessIdentity& owner, con
   end_run(db_, job, "done", 0, "", now);
   tx.commit();
   return true;
+}
+
+void Store::store_profiles(const std::string& id, const std::string& mode) {
+  db_.prepare("DELETE FROM profiles WHERE job_id = ?").bind(1, id).run();
+  if (mode == "none") return;
+  static const std::vector<std::string> known = {"step", "strain", "measured", "bin", "position", "count", "phi",
+                                                 "velocity_x", "shear_rate", "inertial_number", "sigma_xy", "sigma_yy"};
+  for (const char* axis : {"y", "z"}) {
+    const Timeseries t = read_timeseries(job_dir(id) + "/profiles_" + axis + ".csv");
+    if (t.columns.empty()) continue;
+    std::vector<std::ptrdiff_t> source;  // per known column: its index in the file, or -1
+    for (const std::string& k : known) {
+      const auto it = std::find(t.columns.begin(), t.columns.end(), k);
+      source.push_back(it == t.columns.end() ? -1 : it - t.columns.begin());
+    }
+    std::string sql = "INSERT INTO profiles(job_id, axis, row";
+    for (const std::string& k : known) sql += ", " + k;
+    sql += ") VALUES (?, ?, ?";
+    for (std::size_t k = 0; k < known.size(); ++k) sql += ", ?";
+    sql += ")";
+    Statement row = db_.prepare(sql);
+    const std::ptrdiff_t measured = source[2];
+    for (std::size_t r = 0; r < t.rows.size(); ++r) {
+      const auto& cells = t.rows[r];
+      if (mode == "measured" && measured >= 0 && cells[measured] != "1") continue;
+      row.bind(1, id).bind(2, axis).bind(3, static_cast<std::int64_t>(r));
+      for (std::size_t k = 0; k < known.size(); ++k) {
+        if (source[k] < 0) row.bind_null(static_cast<int>(k + 4));
+        else bind_cell(row, static_cast<int>(k + 4), cells[source[k]]);
+      }
+      row.run();
+    }
+  }
 }
 
 bool Store::finish_failed(const ClaimedJob& job, const ProcessIdentity& owner, int exit_code, const std::string& error) {

@@ -116,6 +116,9 @@ class Store {
  private:
   void create_schema();
   void ensure_timeseries_columns(const std::vector<std::string>& names);
+  // The job directory's profiles_y.csv / profiles_z.csv into the profiles table (same row
+  // selection as the time series), inside finish_done's transaction.
+  void store_profiles(const std::string& job_id, const std::string& timeseries_mode);
 
   std::string path_;
   Database db_;

@@ -9,6 +9,7 @@ add_library(grains_engine
   observables/stress.cpp
   observables/contact_number.cpp
   observables/energy_audit.cpp
+  observables/profiles.cpp
   protocols/protocol.cpp
   protocols/fixed_normal_stress.cpp
   protocols/fixed_shear_stress.cpp
@@ -17,7 +18,9 @@ add_library(grains_engine
   scene/scene.cpp
   stats/block_average.cpp
   stats/trend.cpp
+  stats/gaussian_mixture.cpp
   io/checkpoint.cpp
+  io/snapshot_writer.cpp
   run/stop_signals.cpp
   run/summary.cpp
   run/runner.cpp

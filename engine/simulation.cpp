@@ -29,6 +29,7 @@ Simulation::Simulation(const Scene& scene)
     lubrication_ = std::make_unique<SqueezeLubrication>(lp);
   }
   if (scene.observables.energy_balance) audit_ = std::make_unique<EnergyAudit>();
+  if (scene.observables.profiles) particle_stress_ = std::make_unique<ParticleStress>();
   configure_neighbors();
 }
 
@@ -74,6 +75,10 @@ void Simulation::compute_forces(bool with_stress) {
   if (audit_) {
     audit_->contact_forces(particles_, box_, neighbors_, law_, scene_.run.dt, stats_);
     with_stress = true;
+  } else if (particle_stress_requested_ && particle_stress_) {
+    // A profile step: the same forces from the scalar loop that also splits the stress per particle.
+    particle_stress_->contact_forces(particles_, box_, neighbors_, law_, scene_.run.dt, stats_);
+    with_stress = true;
   } else {
     contact_forces_.compute(particles_, box_, neighbors_, law_, scene_.run.dt, threads_, with_stress, stats_);
   }
@@ -82,6 +87,8 @@ void Simulation::compute_forces(bool with_stress) {
     if (audit_) audit_->add_lubrication_dissipation(lub_stats_.dissipation * scene_.run.dt);
   }
   stress_valid_ = with_stress;
+  particle_stress_valid_ = particle_stress_requested_ && particle_stress_ && !audit_;
+  particle_stress_requested_ = false;
   if (!(stats_.max_overlap_ratio <= kMaxOverlapRatio)) {
     std::ostringstream s;
     s << "overlap beyond " << kMaxOverlapRatio << " of the smaller radius";

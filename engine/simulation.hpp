@@ -13,6 +13,7 @@
 #include "neighbor/neighbor_list.hpp"
 #include "observables/contact_number.hpp"
 #include "observables/energy_audit.hpp"
+#include "observables/profiles.hpp"
 #include "observables/stress.hpp"
 #include "protocols/protocol.hpp"
 #include "scene/scene.hpp"
@@ -85,6 +86,12 @@ class Simulation {
   bool audited() const { return audit_ != nullptr; }
   void begin_energy_audit();
   nlohmann::json energy_audit_report() const;
+  // Per-particle stresses (scene observables.profiles): asked for the next step, they come with
+  // its contact forces; null unless the last step computed them.
+  void request_particle_stress() { particle_stress_requested_ = true; }
+  const std::vector<Tensor3>* particle_virial() const {
+    return particle_stress_valid_ ? &particle_stress_->virial() : nullptr;
+  }
   const LubricationStepStats& last_lubrication_stats() const { return lub_stats_; }
   double solid_volume() const { return solid_volume_; }
 
@@ -111,6 +118,8 @@ class Simulation {
   std::unique_ptr<Protocol> protocol_;
   std::unique_ptr<SqueezeLubrication> lubrication_;  // null for a dry scene
   std::unique_ptr<EnergyAudit> audit_;               // null unless the scene asks
+  std::unique_ptr<ParticleStress> particle_stress_;  // null unless the scene asks for profiles
+  bool particle_stress_requested_ = false, particle_stress_valid_ = false;
   ContactStepStats stats_;
   LubricationStepStats lub_stats_;
   bool stress_valid_ = false;

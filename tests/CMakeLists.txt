@@ -7,6 +7,9 @@ target_link_libraries(grains_tests PRIVATE grains_engine GTest::gtest)
 if(TARGET grains_campaign)
   target_link_libraries(grains_tests PRIVATE grains_campaign)
 endif()
+if(TARGET grains_analysis)
+  target_link_libraries(grains_tests PRIVATE grains_analysis)
+endif()
 # Tests that drive the executable find it here.
 target_compile_definitions(grains_tests PRIVATE GRAINS_EXE="$<TARGET_FILE:grains>"
                            GRAINS_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -11,6 +11,8 @@
 
 #include "core/error.hpp"
 #include "io/checkpoint.hpp"
+#include "io/snapshot_writer.hpp"
+#include "observables/profiles.hpp"
 #include "run/stop_signals.hpp"
 #include "run/summary.hpp"
 #include "version.hpp"
@@ -62,6 +64,11 @@ std::vector<std::string> progress_quantities(const Scene& s) {
 
 Runner::Runner(const Scene& scene, RunOptions options) : scene_(scene), opt_(std::move(options)), sim_(scene) {
   if (opt_.threads > 0) sim_.set_threads(opt_.threads);
+  const double ds = scene_.run.sample_every_strain;
+  if (const auto& p = scene_.observables.profiles) profiles_ = std::make_unique<ProfileRecorder>(*p, ds, opt_.out_dir);
+  if (const auto& sn = scene_.observables.snapshots)
+    snapshots_ = std::make_unique<SnapshotWriter>(parse_snapshot_format(sn->format), opt_.out_dir,
+                                                  std::lround(sn->every_strain / ds));
 }
 
 Runner::~Runner() = default;
@@ -76,6 +83,8 @@ std::string Runner::canonical_scene() const {
 }
 
 void Runner::open_timeseries(bool append) {
+  if (profiles_) profiles_->open(append);
+  if (snapshots_) snapshots_->open(append);
   if (opt_.out_dir.empty()) return;
   const std::string path = opt_.out_dir + "/timeseries.csv";
   if (append) {
@@ -101,6 +110,11 @@ void Runner::take_sample() {
   const bool measured = st_.phase == static_cast<int>(Phase::Measure);
   if (measured) samples_.push_back(s);
   ++st_.total_samples;
+  if (profiles_ && profiles_->due(st_.next_sample))
+    profiles_->record(sim_.particles(), sim_.box(), sim_.particle_virial(), s.step, s.strain, measured, s.pair().yy(),
+                      s.pair().xy());
+  if (snapshots_ && snapshots_->due(st_.next_sample))
+    snapshots_->write(sim_.particles(), sim_.box(), s.step, s.time, s.strain);
   if (!timeseries_) return;
   std::ostream& o = *timeseries_;
   const StressTensor pair = s.pair();
@@ -208,6 +222,8 @@ void Runner::write_checkpoint() {
   w.put(st);
   w.put_vector(samples_);
   sim_.save_state(w);
+  if (profiles_) profiles_->save(w);
+  if (snapshots_) snapshots_->save(w);
   grains::write_checkpoint(checkpoint_path(opt_.out_dir), {kGitVersion, canonical_scene()}, w.bytes());
   last_checkpoint_ = wall_seconds();
 }
@@ -227,6 +243,10 @@ nlohmann::json Runner::summary() const {
   out["protocol"] = scene_.protocol.name;
   if (nlohmann::json r = sim_.protocol().report(); !r.is_null()) out["set_point"] = r;
   if (sim_.audited()) out["energy_balance"] = sim_.energy_audit_report();
+  if (profiles_) out["banding"] = profiles_->banding_summary();
+  if (snapshots_)
+    out["snapshots"] = {{"format", scene_.observables.snapshots->format}, {"frames", snapshots_->frames()},
+                        {"file", std::filesystem::path(snapshots_->path()).filename().string()}};
   out["measure_start_strain"] = st_.measure_start;
   out["measured_strain"] = samples_.empty() ? 0.0 : samples_.back().strain - st_.measure_start;
   out["n_particles"] = scene_.particles.count;
@@ -277,6 +297,8 @@ nlohmann::json Runner::resume() {
   st_ = r.get<State>();
   r.get_vector(samples_);
   sim_.load_state(r);
+  if (profiles_) profiles_->load(r);
+  if (snapshots_) snapshots_->load(r);
   if (!r.at_end()) throw CheckpointError("trailing data in " + checkpoint_path(opt_.out_dir));
   ++st_.resumes;
   st_.steps_at_session_start = sim_.step_count();
@@ -301,6 +323,7 @@ nlohmann::json Runner::loop() {
       // Sample at the step nearest to strain k * ds; only that step accumulates the stress.
       const double dstrain = sim_.box().shear_rate * scene_.run.dt;
       const bool sample_now = dstrain > 0 && sim_.strain() + 1.5 * dstrain >= st_.next_sample * ds;
+      if (sample_now && profiles_ && profiles_->due(st_.next_sample)) sim_.request_particle_stress();
       sim_.step(sample_now);
       ++steps_this_session;
       if (sample_now) {
@@ -318,12 +341,16 @@ nlohmann::json Runner::loop() {
   } catch (const InstabilityError& e) {
     // Keep what was recorded: the time series so far and the last checkpoint stay on disk.
     if (timeseries_) timeseries_->flush();
+    if (profiles_) profiles_->flush();
+    if (snapshots_) snapshots_->flush();
     if (!opt_.out_dir.empty()) write_file_atomically(opt_.out_dir + "/failure.txt", std::string(e.what()) + "\n");
     throw;
   }
   progress(true);
   nlohmann::json s = summary();
   if (timeseries_) timeseries_->flush();
+  if (profiles_) profiles_->flush();
+  if (snapshots_) snapshots_->flush();
   if (!opt_.out_dir.empty()) {
     write_file_atomically(opt_.out_dir + "/summary.json", s.dump(2) + "\n");
     std::filesystem::remove(checkpoint_path(opt_.out_dir));

@@ -2,8 +2,9 @@
 // Drives one realisation from a scene to its results: preparation, the controller's start-up
 // (if any), the transient, the measured window with a sample every sample_every_strain, and
 // the stop rule (measured strain reached, target error reached, maximum strain, or flow
-// arrest). Shows a progress line, writes DIR/scene.json, DIR/timeseries.csv and, at the end,
-// DIR/summary.json; checkpoints DIR/checkpoint.bin every few minutes and on SIGINT/SIGTERM.
+// arrest). Shows a progress line, writes DIR/scene.json, DIR/timeseries.csv (and, when the scene
+// asks, DIR/profiles_{y,z}.csv and DIR/snapshots.*) and, at the end, DIR/summary.json;
+// checkpoints DIR/checkpoint.bin every few minutes and on SIGINT/SIGTERM.
 #include <fstream>
 #include <memory>
 #include <string>
@@ -15,6 +16,9 @@
 #include "simulation.hpp"
 
 namespace grains {
+
+class ProfileRecorder;  // observables/profiles.hpp
+class SnapshotWriter;   // io/snapshot_writer.hpp
 
 struct RunOptions {
   std::string out_dir;             // "" = no files (tests)
@@ -83,6 +87,8 @@ class Runner {
   double last_progress_ = 0, last_checkpoint_ = 0;
   long stop_after_steps_ = -1;
   std::unique_ptr<std::ofstream> timeseries_;
+  std::unique_ptr<ProfileRecorder> profiles_;  // scene observables.profiles, else null
+  std::unique_ptr<SnapshotWriter> snapshots_;  // scene observables.snapshots, else null
 };
 
 // Process CPU seconds (all threads) and a monotonic wall clock.

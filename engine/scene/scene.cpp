@@ -199,7 +199,38 @@ Scene load_scene(const nlohmann::json& input) {
           "target_quantities and max_strain need target_relative_error; allowed: set target_relative_error too");
   }
   s.threads = doc["threads"].get<int>();
-  if (doc.contains("observables")) s.observables.energy_balance = doc["observables"]["energy_balance"].get<bool>();
+  if (doc.contains("observables")) {
+    const auto& jo = doc["observables"];
+    s.observables.energy_balance = jo["energy_balance"].get<bool>();
+    // Profiles and snapshots are taken on sampling steps: their interval is a whole number of samples.
+    auto samples_between = [&](double every, const std::string& field) {
+      const double k = every / s.run.sample_every_strain;
+      check(k >= 1 - 1e-9 && std::fabs(k - std::round(k)) <= 1e-6 * k, field,
+            "got " + fmt(every) + "; allowed: a whole multiple of run.sample_every_strain = " + fmt(s.run.sample_every_strain));
+    };
+    if (jo.contains("profiles")) {
+      const auto& jp = jo["profiles"];
+      Scene::ProfileSettings p;
+      p.bins = jp["bins"].get<int>();
+      const std::string axis = jp["axis"].get<std::string>();
+      p.y = axis != "z";
+      p.z = axis != "y";
+      p.every_strain = jp["every_strain"].get<double>();
+      samples_between(p.every_strain, "scene.observables.profiles.every_strain");
+      check(!s.observables.energy_balance, "scene.observables.profiles",
+            "cannot be combined with energy_balance (both replace the pair loop on the steps they observe); allowed: "
+            "one of them per scene");
+      s.observables.profiles = p;
+    }
+    if (jo.contains("snapshots")) {
+      const auto& js = jo["snapshots"];
+      Scene::SnapshotSettings sn;
+      sn.every_strain = js["every_strain"].get<double>();
+      sn.format = js["format"].get<std::string>();
+      samples_between(sn.every_strain, "scene.observables.snapshots.every_strain");
+      s.observables.snapshots = sn;
+    }
+  }
   if (doc.contains("lubrication")) {
     const auto& jl = doc["lubrication"];
     Scene::Lubrication l;
@@ -247,6 +278,18 @@ Scene load_scene(const nlohmann::json& input) {
     check(L[d] > need, "scene.particles.count",
           "the box side L_" + std::string(1, "xyz"[d]) + " = " + fmt(L[d]) + " is too small for the minimum image (needs > " +
               fmt(need) + " = 2 (2 r_max + skin)); allowed: more particles or a different box.aspect");
+  }
+
+  if (s.observables.profiles) {
+    // A slab thinner than a particle diameter is often empty: its local values are noise.
+    const int bins = s.observables.profiles->bins;
+    for (int d : {1, 2}) {
+      if ((d == 1 && !s.observables.profiles->y) || (d == 2 && !s.observables.profiles->z)) continue;
+      check(L[d] / bins >= 2.0 * s.min_radius(), "scene.observables.profiles.bins",
+            "got " + std::to_string(bins) + ": slabs of L_" + std::string(1, "xyz"[d]) + " / bins = " + fmt(L[d] / bins) +
+                " are thinner than the smallest particle diameter " + fmt(2.0 * s.min_radius()) +
+                "; allowed: bins <= " + std::to_string(static_cast<int>(L[d] / (2.0 * s.min_radius()))));
+    }
   }
 
   if (s.lubrication && s.lubrication->scheme == "explicit") {

@@ -64,8 +64,20 @@ struct Scene {
   };
   std::optional<Lubrication> lubrication;  // absent: dry
 
+  // Banding profiles and trajectory snapshots (engine/observables/profiles, io/snapshot_writer).
+  struct ProfileSettings {
+    int bins = 10;
+    bool y = true, z = true;  // axis "y" | "z" | "both"
+    double every_strain = 0.01;
+  };
+  struct SnapshotSettings {
+    double every_strain = 0.5;
+    std::string format = "extxyz";  // extxyz | lammps_dump
+  };
   struct Observables {
     bool energy_balance = false;
+    std::optional<ProfileSettings> profiles;    // absent: not computed
+    std::optional<SnapshotSettings> snapshots;  // absent: not written
   } observables;
 
   int threads = 1;

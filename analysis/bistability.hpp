@@ -1,0 +1,37 @@
+#pragma once
+// Bistability (paper Fig. 1f-h): the histogram P(Sigma_xy) of a state point's steady-state time
+// series (sampled every 0.01 strain, all realisations pooled in seed order) fitted by one and by
+// two Gaussians, the number chosen by an information criterion for correlated samples, and the
+// maxima of the chosen fit with their errors: the stationary value(s) of that state point
+// (stats/gaussian_mixture.hpp).
+#include <string>
+#include <vector>
+
+#include "analysis/constitutive.hpp"
+#include "analysis/dataset.hpp"
+#include "stats/gaussian_mixture.hpp"
+
+namespace grains::analysis {
+
+struct BistabilityOptions {
+  std::string quantity = "sigma_xy";                 // a time-series column
+  std::vector<std::string> protocols = {"fixed_volume"};  // whose state points; empty: all
+  PeakOptions peaks;
+  int histogram_bins = 0;                            // 0: Freedman-Diaconis
+};
+
+struct BistabilityResult {
+  StatePoint point;
+  std::string quantity;
+  std::vector<double> series;  // pooled measured samples
+  PeakAnalysis fit;
+  Histogram histogram;
+};
+
+std::vector<BistabilityResult> analyse_bistability(campaign::Store& store, const Selection& selection,
+                                                   const BistabilityOptions& options);
+// One state point's pooled series (exposed for tests and plots).
+BistabilityResult analyse_series(const StatePoint& point, const std::string& quantity, std::vector<double> series,
+                                 const BistabilityOptions& options);
+
+}  // namespace grains::analysis

@@ -1,0 +1,43 @@
+#pragma once
+// The paper's constitutive data as the analysis sees it: ensemble-averaged state points of
+// fixed-normal-stress runs, grouped into curves at fixed Sigma_yy (increasing shear rate) and
+// lines at fixed shear rate (across Sigma_yy), and direct fixed-volume points.
+#include <string>
+#include <vector>
+
+namespace grains::analysis {
+
+// A mean and its standard error (NaN when unknown).
+struct Value {
+  double mean = 0, stderr_ = 0;
+};
+
+// One state point of a fixed-normal-stress run (imposed Sigma_yy and shear rate) or of a
+// fixed-volume run (imposed phi and shear rate), averaged over its realisations.
+struct StatePoint {
+  std::string state_point_id;
+  std::string protocol;  // fixed_normal_stress | fixed_volume | fixed_shear_stress
+  double set_sigma_yy = 0, set_shear_rate = 0, set_phi = 0, set_sigma_xy = 0;
+  int realisations = 0;
+  std::vector<std::string> job_ids;
+  Value mu, inertial_number, phi, sigma_xy, sigma_yy, shear_rate, z;
+};
+
+// State points of one imposed Sigma_yy, sorted by shear rate.
+struct FixedStressCurve {
+  double sigma_yy = 0;
+  std::vector<StatePoint> points;
+};
+
+// Groups fixed-normal-stress points by their set point (relative tolerance 1e-6), each curve
+// sorted by shear rate, curves by Sigma_yy.
+std::vector<FixedStressCurve> fixed_stress_curves(const std::vector<StatePoint>& points);
+
+// Lines of one imposed shear rate across Sigma_yy (the paper's purple line), each sorted by I.
+struct FixedRateLine {
+  double shear_rate = 0;
+  std::vector<StatePoint> points;
+};
+std::vector<FixedRateLine> fixed_rate_lines(const std::vector<StatePoint>& points);
+
+}  // namespace grains::analysis

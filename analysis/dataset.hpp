@@ -1,0 +1,56 @@
+#pragma once
+// What the analysis reads from a campaign store (docs/campaign.md): the ensemble-averaged
+// state points of the finished jobs (imposed values from each state point's scene, results
+// from the results table), a job's sampled time series and its banding profiles.
+//
+// Ensemble errors: the mean over realisations, with the larger of the standard error across
+// realisations (sample sd / sqrt(n), n >= 2) and the within-run errors propagated
+// (sqrt(sum se_i^2) / n): two or three seeds alone give a very uncertain scatter.
+//
+// All problems (no such file, no finished jobs, a campaign the store does not hold, no time
+// series kept, a column the time series lacks) throw InputError naming what is missing.
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "analysis/constitutive.hpp"
+#include "campaign/store.hpp"
+
+namespace grains::analysis {
+
+struct Selection {
+  std::optional<std::string> campaign;  // only this campaign's jobs
+};
+
+// Opens an existing store read-only (InputError when it is missing or not a grains store).
+campaign::Store open_store(const std::string& path);
+
+// The finished state points. Throws when there are none, or when they mix materials (scenes
+// that differ in more than protocol, run and observables): the analysis compares like with like.
+std::vector<StatePoint> load_state_points(campaign::Store& store, const Selection& selection);
+
+// One column of a job's stored time series (measured rows only by default), in sampling order.
+std::vector<double> job_series(campaign::Store& store, const std::string& job_id, const std::string& column,
+                               bool measured_only = true);
+double job_sample_strain(campaign::Store& store, const std::string& job_id);  // run.sample_every_strain
+
+// A job's profiles along one axis: rows are samples, columns slabs.
+struct ProfileSeries {
+  std::string job_id, axis;
+  int bins = 0;
+  std::vector<double> strain;      // per sample
+  std::vector<int> measured;       // per sample
+  std::vector<double> position;    // per sample x bin (L_y changes under fixed normal stress)
+  std::vector<double> values;      // per sample x bin: the requested column (NaN: empty slab)
+  std::size_t samples() const { return strain.size(); }
+};
+// column: shear_rate, inertial_number, sigma_xy, sigma_yy, phi, velocity_x, count.
+ProfileSeries load_profiles(campaign::Store& store, const std::string& job_id, const std::string& axis,
+                            const std::string& column);
+// (job id, axis) of every finished job with stored profiles.
+std::vector<std::pair<std::string, std::string>> jobs_with_profiles(campaign::Store& store, const Selection& selection);
+
+// Resolves a job id prefix to the full id (InputError if none or ambiguous).
+std::string resolve_job(campaign::Store& store, const std::string& prefix);
+
+}  // namespace grains::analysis

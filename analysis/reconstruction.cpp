@@ -1,0 +1,218 @@
+#include "analysis/reconstruction.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace grains::analysis {
+
+namespace {
+
+double safe_err(double e) { return std::isfinite(e) ? std::fabs(e) : 0.0; }
+
+// ln of a positive value and the error of that ln.
+struct LogValue {
+  double value, err;
+  bool ok;
+};
+LogValue log_of(const Value& v) {
+  if (!(v.mean > 0)) return {0, 0, false};
+  return {std::log(v.mean), safe_err(v.stderr_) / v.mean, true};
+}
+
+// Interpolation at fraction t in [0, 1] between a and b, whose fraction itself has error sig_t:
+// linear in ln when both are positive, otherwise linear.
+Value interpolate(const Value& a, const Value& b, double t, double sig_t) {
+  const LogValue la = log_of(a), lb = log_of(b);
+  if (la.ok && lb.ok) {
+    const double l = (1 - t) * la.value + t * lb.value;
+    const double e = std::hypot(std::hypot((1 - t) * la.err, t * lb.err), (lb.value - la.value) * sig_t);
+    const double v = std::exp(l);
+    return {v, v * e};
+  }
+  const double v = (1 - t) * a.mean + t * b.mean;
+  const double e = std::hypot(std::hypot((1 - t) * safe_err(a.stderr_), t * safe_err(b.stderr_)), (b.mean - a.mean) * sig_t);
+  return {v, e};
+}
+
+}  // namespace
+
+std::vector<FixedStressCurve> fixed_stress_curves(const std::vector<StatePoint>& points) {
+  std::vector<FixedStressCurve> out;
+  for (const StatePoint& p : points) {
+    if (p.protocol != "fixed_normal_stress") continue;
+    auto it = std::find_if(out.begin(), out.end(), [&](const FixedStressCurve& c) {
+      return std::fabs(c.sigma_yy - p.set_sigma_yy) <= 1e-6 * std::fabs(p.set_sigma_yy);
+    });
+    if (it == out.end()) {
+      out.push_back({p.set_sigma_yy, {}});
+      it = out.end() - 1;
+    }
+    it->points.push_back(p);
+  }
+  for (FixedStressCurve& c : out)
+    std::sort(c.points.begin(), c.points.end(),
+              [](const StatePoint& a, const StatePoint& b) { return a.set_shear_rate < b.set_shear_rate; });
+  std::sort(out.begin(), out.end(), [](const FixedStressCurve& a, const FixedStressCurve& b) { return a.sigma_yy < b.sigma_yy; });
+  return out;
+}
+
+std::vector<FixedRateLine> fixed_rate_lines(const std::vector<StatePoint>& points) {
+  std::vector<FixedRateLine> out;
+  for (const StatePoint& p : points) {
+    if (p.protocol != "fixed_normal_stress") continue;
+    auto it = std::find_if(out.begin(), out.end(), [&](const FixedRateLine& c) {
+      return std::fabs(c.shear_rate - p.set_shear_rate) <= 1e-6 * std::fabs(p.set_shear_rate);
+    });
+    if (it == out.end()) {
+      out.push_back({p.set_shear_rate, {}});
+      it = out.end() - 1;
+    }
+    it->points.push_back(p);
+  }
+  for (FixedRateLine& l : out)
+    std::sort(l.points.begin(), l.points.end(),
+              [](const StatePoint& a, const StatePoint& b) { return a.inertial_number.mean < b.inertial_number.mean; });
+  std::sort(out.begin(), out.end(), [](const FixedRateLine& a, const FixedRateLine& b) { return a.shear_rate < b.shear_rate; });
+  return out;
+}
+
+std::vector<FixedVolumeCurve> reconstruct_fixed_volume(const std::vector<FixedStressCurve>& curves,
+                                                       const std::vector<double>& targets) {
+  std::vector<FixedVolumeCurve> out;
+  for (double phi : targets) {
+    FixedVolumeCurve fv;
+    fv.phi = phi;
+    for (const FixedStressCurve& c : curves) {
+      std::vector<ReconstructedPoint> found;
+      const std::size_t n = c.points.size();
+      for (std::size_t k = 0; k + 1 < n; ++k) {
+        const StatePoint& a = c.points[k];
+        const StatePoint& b = c.points[k + 1];
+        const double pa = a.phi.mean - phi, pb = b.phi.mean - phi;
+        // Half-open brackets [a, b) so a target at a state point counts once; the last closes.
+        const bool crosses = (pa == 0) || (pa * pb < 0) || (pb == 0 && k + 2 == n);
+        if (!crosses || a.phi.mean == b.phi.mean) continue;
+        if (!(a.set_shear_rate > 0 && b.set_shear_rate > 0)) continue;
+        const double dphi = b.phi.mean - a.phi.mean;
+        const double t = (phi - a.phi.mean) / dphi;
+        const double sig_t = std::hypot((1 - t) * safe_err(a.phi.stderr_), t * safe_err(b.phi.stderr_)) / std::fabs(dphi);
+        // The shear rate: measured (equal to the set one for these protocols), linear in ln.
+        const Value ga = a.shear_rate.mean > 0 ? a.shear_rate : Value{a.set_shear_rate, 0};
+        const Value gb = b.shear_rate.mean > 0 ? b.shear_rate : Value{b.set_shear_rate, 0};
+        ReconstructedPoint r;
+        r.set_sigma_yy = c.sigma_yy;
+        r.segment = static_cast<int>(k);
+        r.shear_rate = interpolate(ga, gb, t, sig_t);
+        r.sigma_xy = interpolate(a.sigma_xy, b.sigma_xy, t, sig_t);
+        r.sigma_yy = interpolate(a.sigma_yy, b.sigma_yy, t, sig_t);
+        r.mu = interpolate(a.mu, b.mu, t, sig_t);
+        r.inertial_number = r.sigma_yy.mean > 0 ? r.shear_rate.mean / std::sqrt(r.sigma_yy.mean) : NAN;
+        found.push_back(r);
+      }
+      for (ReconstructedPoint& r : found) {
+        r.multiple_crossings = found.size() > 1;
+        fv.points.push_back(r);
+      }
+    }
+    std::stable_sort(fv.points.begin(), fv.points.end(), [](const ReconstructedPoint& a, const ReconstructedPoint& b) {
+      return a.set_sigma_yy < b.set_sigma_yy;
+    });
+    out.push_back(std::move(fv));
+  }
+  return out;
+}
+
+std::vector<double> default_phi_targets(const std::vector<FixedStressCurve>& curves, int count) {
+  std::vector<std::pair<double, double>> ranges;
+  for (const FixedStressCurve& c : curves) {
+    if (c.points.size() < 2) continue;
+    double lo = INFINITY, hi = -INFINITY;
+    for (const StatePoint& p : c.points) {
+      lo = std::min(lo, p.phi.mean);
+      hi = std::max(hi, p.phi.mean);
+    }
+    ranges.emplace_back(lo, hi);
+  }
+  if (ranges.size() < 2 || count < 1) return {};
+  double lo = INFINITY, hi = -INFINITY;
+  for (const auto& r : ranges) {
+    lo = std::min(lo, r.first);
+    hi = std::max(hi, r.second);
+  }
+  // The phi range covered by at least two curves.
+  const int grid = 2000;
+  double a = NAN, b = NAN;
+  for (int k = 0; k <= grid; ++k) {
+    const double phi = lo + (hi - lo) * k / grid;
+    int covering = 0;
+    for (const auto& r : ranges) covering += phi >= r.first && phi <= r.second;
+    if (covering >= 2) {
+      if (std::isnan(a)) a = phi;
+      b = phi;
+    }
+  }
+  if (std::isnan(a) || !(b > a)) return {};
+  std::vector<double> out;
+  for (int k = 0; k < count; ++k) {
+    const double phi = a + (b - a) * (k + 0.5) / count;
+    const double rounded = std::round(phi * 1e4) / 1e4;
+    if (out.empty() || rounded != out.back()) out.push_back(rounded);
+  }
+  return out;
+}
+
+std::vector<CurveValue> evaluate_at_rate(const FixedVolumeCurve& curve, double rate) {
+  std::vector<CurveValue> out;
+  if (!(rate > 0)) return out;
+  const double lg = std::log(rate);
+  for (std::size_t k = 0; k + 1 < curve.points.size(); ++k) {
+    const ReconstructedPoint& p = curve.points[k];
+    const ReconstructedPoint& q = curve.points[k + 1];
+    if (!(p.shear_rate.mean > 0 && q.shear_rate.mean > 0)) continue;
+    const double lp = std::log(p.shear_rate.mean), lq = std::log(q.shear_rate.mean);
+    const double dp = lp - lg, dq = lq - lg;
+    const bool brackets = dp == 0 || dp * dq < 0 || (dq == 0 && k + 2 == curve.points.size());
+    if (!brackets || lp == lq) continue;
+    const double u = (lg - lp) / (lq - lp);
+    // The rate error of the two ends moves the point along the curve: add slope x that error.
+    const double sig_lg = (1 - u) * safe_err(p.shear_rate.stderr_) / p.shear_rate.mean +
+                          u * safe_err(q.shear_rate.stderr_) / q.shear_rate.mean;
+    auto along = [&](const Value& a, const Value& b) {
+      Value v = interpolate(a, b, u, 0.0);
+      if (a.mean > 0 && b.mean > 0) {
+        const double slope = (std::log(b.mean) - std::log(a.mean)) / (lq - lp);
+        v.stderr_ = std::hypot(v.stderr_, v.mean * slope * sig_lg);
+      }
+      return v;
+    };
+    CurveValue cv;
+    cv.sigma_xy = along(p.sigma_xy, q.sigma_xy);
+    cv.sigma_yy = along(p.sigma_yy, q.sigma_yy);
+    cv.set_sigma_yy_lo = p.set_sigma_yy;
+    cv.set_sigma_yy_hi = q.set_sigma_yy;
+    out.push_back(cv);
+  }
+  return out;
+}
+
+std::vector<DirectComparison> compare_with_direct(const std::vector<FixedStressCurve>& curves,
+                                                  const std::vector<StatePoint>& fixed_volume_points) {
+  std::vector<DirectComparison> out;
+  for (const StatePoint& d : fixed_volume_points) {
+    if (d.protocol != "fixed_volume") continue;
+    DirectComparison c;
+    c.direct = d;
+    const std::vector<FixedVolumeCurve> fv = reconstruct_fixed_volume(curves, {d.set_phi});
+    c.reconstructed = evaluate_at_rate(fv.front(), d.set_shear_rate);
+    for (const CurveValue& r : c.reconstructed) {
+      const double ex = std::hypot(safe_err(d.sigma_xy.stderr_), r.sigma_xy.stderr_);
+      const double ey = std::hypot(safe_err(d.sigma_yy.stderr_), r.sigma_yy.stderr_);
+      c.z_sigma_xy.push_back(ex > 0 ? (d.sigma_xy.mean - r.sigma_xy.mean) / ex : NAN);
+      c.z_sigma_yy.push_back(ey > 0 ? (d.sigma_yy.mean - r.sigma_yy.mean) / ey : NAN);
+    }
+    out.push_back(std::move(c));
+  }
+  return out;
+}
+
+}  // namespace grains::analysis

@@ -1,0 +1,73 @@
+#pragma once
+// Slope windows (MODEL.md §9, the paper's pink and green boxes): finite-difference slopes
+// between consecutive state points of a curve, with errors from the points' standard errors
+// (both coordinates, first order), and the windows of I where a slope has a given sign:
+//   d mu / d I   at fixed Sigma_yy  < 0  -> gradient banding expected (pink)
+//   d phi / d I  at fixed Sigma_yy       (dilation with rate: < 0 in the paper)
+//   d phi / d I  at fixed gdot_d    > 0  -> with the former < 0, S-shaped fixed-V curves (green)
+// and the check of dSigma_yy/dgdot|_phi = (2 Sigma_yy / gdot)(dphi/dI|_Sigma)/(dphi/dI|_gdot)
+// against the slopes of the reconstructed fixed-volume curves.
+#include <string>
+#include <vector>
+
+#include "analysis/constitutive.hpp"
+#include "analysis/reconstruction.hpp"
+
+namespace grains::analysis {
+
+struct Slope {
+  double x_lo = 0, x_hi = 0;  // the interval (consecutive points' x)
+  double x_mid = 0;           // geometric midpoint (x > 0) or arithmetic
+  Value slope;
+  int sign = 0;               // of the mean: -1, 0, +1
+  bool significant = false;   // |slope| > 2 stderr
+};
+
+// Points (x, y) with errors, in the order given (sorted by x by the caller; x must increase).
+std::vector<Slope> finite_difference_slopes(const std::vector<Value>& x, const std::vector<Value>& y);
+
+struct Window {
+  std::string family;   // "sigma_yy" (fixed Sigma_yy curve) or "shear_rate" (fixed rate line)
+  double family_value = 0;
+  std::string derivative;  // "dmu_dI", "dphi_dI" ...
+  int sign = 0;
+  double x_lo = 0, x_hi = 0;  // range of I covered by consecutive intervals of that sign
+  int intervals = 0;
+  int significant_intervals = 0;  // of them, with |slope| > 2 stderr
+};
+// Maximal runs of consecutive intervals whose slope has the sign `sign`.
+std::vector<Window> sign_windows(const std::vector<Slope>& slopes, int sign, const std::string& family,
+                                 double family_value, const std::string& derivative);
+
+struct SlopeSet {  // one curve's slopes of one derivative
+  std::string family;
+  double family_value = 0;
+  std::string derivative;
+  std::vector<Slope> slopes;
+};
+
+struct SlopeAnalysis {
+  std::vector<SlopeSet> sets;     // dmu_dI and dphi_dI per Sigma_yy, dphi_dI per shear rate
+  std::vector<Window> windows;    // dmu_dI|Sigma < 0, dphi_dI|Sigma < 0 and > 0, dphi_dI|gdot > 0 and < 0
+};
+SlopeAnalysis analyse_slopes(const std::vector<FixedStressCurve>& curves, const std::vector<FixedRateLine>& lines);
+
+// The identity check on a rectangular (Sigma_yy x gdot_d) grid of fixed-Sigma_yy points: for
+// each reconstructed fixed-phi segment between two consecutive Sigma_yy curves, its slope
+// dSigma_yy/dgdot against the prediction from the partial derivatives of phi at the segment
+// midpoint (bilinear in ln gdot, ln Sigma_yy in the grid cell there). Errors by Monte Carlo over
+// the phi errors of the grid (mc draws, fixed seed).
+struct IdentityCheck {
+  double phi = 0;
+  double set_sigma_yy_lo = 0, set_sigma_yy_hi = 0;
+  double shear_rate_mid = 0, sigma_yy_mid = 0, inertial_number_mid = 0;
+  Value dphi_dI_at_sigma, dphi_dI_at_rate;  // partial derivatives at the midpoint
+  Value predicted;      // (2 Sigma_yy / gdot)(dphi/dI|_Sigma)/(dphi/dI|_gdot)
+  Value reconstructed;  // Delta Sigma_yy / Delta gdot of the reconstructed segment
+  bool same_sign = false;
+};
+std::vector<IdentityCheck> check_slope_identity(const std::vector<FixedStressCurve>& curves,
+                                                const std::vector<double>& phi_targets, int mc = 400,
+                                                unsigned long seed = 1);
+
+}  // namespace grains::analysis

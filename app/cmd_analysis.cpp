@@ -1,0 +1,134 @@
+// grains analyse / grains plot: the paper's analyses and figures from a campaign store (analysis/).
+#include <iostream>
+#include <memory>
+
+#include "analysis/plot.hpp"
+#include "analysis/report.hpp"
+#include "app/commands.hpp"
+#include "core/error.hpp"
+
+namespace grains::cli {
+
+namespace {
+
+using namespace grains::analysis;
+
+struct AnalyseArgs {
+  std::string db, campaign, what = "all", format = "table", criterion = "bic", quantity = "sigma_xy", job, section;
+  std::vector<double> phi;
+  std::vector<std::string> protocols = {"fixed_volume"};
+  int bootstrap = 200;
+};
+
+struct PlotArgs {
+  std::string db, campaign, figure, out, job, axis, state_point, data_dir, title, criterion = "bic";
+  std::vector<double> phi;
+  std::vector<std::string> protocols = {"fixed_volume"};
+};
+
+BistabilityOptions bistability_options(const std::string& criterion, const std::vector<std::string>& protocols,
+                                       const std::string& quantity, int bootstrap) {
+  BistabilityOptions b;
+  try {
+    b.peaks.criterion = parse_criterion(criterion);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(std::string("--criterion: ") + e.what());
+  }
+  b.protocols = protocols;
+  if (b.protocols.size() == 1 && b.protocols[0] == "all") b.protocols.clear();
+  b.quantity = quantity;
+  b.peaks.bootstrap = bootstrap;
+  return b;
+}
+
+int analyse(const AnalyseArgs& a) {
+  campaign::Store store = open_store(a.db);
+  AnalysisOptions o;
+  if (a.what != "all") o.what = {a.what};
+  if (!a.campaign.empty()) o.selection.campaign = a.campaign;
+  o.phi_targets = a.phi;
+  o.bistability = bistability_options(a.criterion, a.protocols, a.quantity, a.bootstrap);
+  o.job = a.job;
+  std::vector<Section> sections = run_analyses(store, o);
+  if (!a.section.empty()) {
+    std::erase_if(sections, [&](const Section& s) { return s.name != a.section; });
+    if (sections.empty())
+      throw InputError("--section " + a.section + ": not a section of this analysis (see --format json for the names)");
+  }
+  std::cout << format_sections(sections, a.format);
+  return 0;
+}
+
+int plot(const PlotArgs& a) {
+  campaign::Store store = open_store(a.db);
+  PlotOptions o;
+  o.figure = a.figure;
+  o.out = a.out;
+  if (!a.campaign.empty()) o.selection.campaign = a.campaign;
+  o.phi_targets = a.phi;
+  o.job = a.job;
+  o.axis = a.axis;
+  o.state_point = a.state_point;
+  o.data_dir = a.data_dir;
+  o.title = a.title;
+  o.bistability = bistability_options(a.criterion, a.protocols, "sigma_xy", 200);
+  make_plot(store, o);
+  std::cout << "wrote " << a.out << "\n";
+  return 0;
+}
+
+}  // namespace
+
+void add_analysis_commands(CLI::App& app, Action& action) {
+  auto a = std::make_shared<AnalyseArgs>();
+  CLI::App* an = app.add_subcommand(
+      "analyse",
+      "the paper's analyses of a campaign store (docs/analysis.md): bistability (P(Sigma_xy) fits), reconstruction "
+      "(fixed-volume curves from fixed-Sigma_yy data), slopes (sign windows and the dSigma_yy/dgdot|phi check), banding");
+  an->alias("analyze");
+  an->add_option("db", a->db, "SQLite store of a campaign (results/<name>.sqlite)")->required();
+  an->add_option("--what,-w", a->what, "all (default), bistability, reconstruction, slopes or banding")
+      ->check(CLI::IsMember({"all", "bistability", "reconstruction", "slopes", "banding"}));
+  an->add_option("--format,-f", a->format, "table, csv (one section) or json")->check(CLI::IsMember({"table", "csv", "json"}));
+  an->add_option("--section", a->section,
+                 "only this table: bistability, reconstruction, direct_comparison, slopes, windows, slope_identity, banding");
+  an->add_option("--campaign", a->campaign, "only this campaign's jobs (a store may hold several)");
+  an->add_option("--phi", a->phi, "reconstruction: target volume fractions (default: six across the covered range)")
+      ->allow_extra_args(false)  // one value list per option, so DB may follow
+      ->delimiter(',');
+  an->add_option("--criterion", a->criterion, "bistability and banding: bic (default) or aic")
+      ->check(CLI::IsMember({"bic", "aic"}));
+  an->add_option("--quantity", a->quantity, "bistability: the time-series column to histogram (default sigma_xy)");
+  an->add_option("--protocols", a->protocols,
+                 "bistability: protocols whose state points are analysed (default fixed_volume; 'all')")
+      ->allow_extra_args(false)  // one value list per option, so DB may follow
+      ->delimiter(',');
+  an->add_option("--bootstrap", a->bootstrap, "bistability: block-bootstrap resamples for two-peak errors (default 200)")
+      ->check(CLI::Range(0, 100000));
+  an->add_option("--job", a->job, "banding: only this job (id prefix)");
+  an->callback([&action, a] { action = [a] { return analyse(*a); }; });
+
+  auto p = std::make_shared<PlotArgs>();
+  CLI::App* pl = app.add_subcommand(
+      "plot", "figures from a campaign store, drawn by gnuplot, e.g.\n"
+              "  grains plot results/fig1_small.sqlite --figure mu_I --out results/figs/mu_I.png");
+  pl->add_option("db", p->db, "SQLite store of a campaign")->required();
+  pl->add_option("--figure", p->figure, "mu_I, phi_I, fixed_rate, flow_curves, histograms or spacetime")->required();
+  pl->add_option("--out,-o", p->out, "output image: .png or .svg")->required();
+  pl->add_option("--campaign", p->campaign, "only this campaign's jobs");
+  pl->add_option("--phi", p->phi, "flow_curves: volume fractions of the reconstructed contours")
+      ->allow_extra_args(false)
+      ->delimiter(',');
+  pl->add_option("--job", p->job, "spacetime: job id prefix (default: the first job with profiles)");
+  pl->add_option("--axis", p->axis, "spacetime: y or z (default: the job's first)")->check(CLI::IsMember({"y", "z"}));
+  pl->add_option("--state-point", p->state_point, "histograms: only this state point (id prefix)");
+  pl->add_option("--protocols", p->protocols, "histograms: protocols whose state points are drawn (default fixed_volume; 'all')")
+      ->allow_extra_args(false)  // one value list per option, so DB may follow
+      ->delimiter(',');
+  pl->add_option("--criterion", p->criterion, "histograms, spacetime: bic (default) or aic")->check(CLI::IsMember({"bic", "aic"}));
+  pl->add_option("--data-dir", p->data_dir, "keep the gnuplot script and its data here (default: a scratch directory, removed)");
+  pl->add_option("--title", p->title, "a title over the figure");
+  pl->callback([&action, p] { action = [p] { return plot(*p); }; });
+}
+
+}  // namespace grains::cli

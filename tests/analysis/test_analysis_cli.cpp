@@ -1,0 +1,280 @@
+// grains analyse and grains plot end to end: a store filled with synthetic results of known
+// laws (a smooth phi(gdot, Sigma_yy), a bistable and a unimodal fixed-volume series), a tiny
+// real campaign whose scene asks for profiles (stored in the profiles table), the figures
+// (PNG and SVG through gnuplot), and clear errors for bad input.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "campaign/campaign_spec.hpp"
+#include "campaign/job_outputs.hpp"
+#include "campaign/store.hpp"
+#include "core/random.hpp"
+#include "tests/campaign/campaign_support.hpp"
+
+using namespace grains::campaign;
+using namespace grains::campaign::testing;
+
+namespace {
+
+// The synthetic material: phi = 0.6 - 0.012 ln(gdot/1e-3) + 0.008 ln(Sigma/1e-3), mu = 0.3 + 0.1 I^0.5.
+double model_phi(double g, double s) { return 0.60 - 0.012 * std::log(g / 1e-3) + 0.008 * std::log(s / 1e-3); }
+double model_mu(double g, double s) { return 0.3 + 0.1 * std::sqrt(g / std::sqrt(s)); }
+
+nlohmann::json base_scene(const nlohmann::json& protocol) {
+  return {{"particles", {{"count", 1000}, {"radii", {1.0, 1.4}}, {"number_fractions", {0.5, 0.5}}, {"seed", 1}}},
+          {"contact", {{"stiffness", 1.0}, {"friction", 0.5}, {"restitution", 0.5}}},
+          {"protocol", protocol},
+          {"run", {{"dt", 0.02}, {"transient_strain", 1.0}, {"measure_strain", 4.0}, {"sample_every_strain", 0.01}}}};
+}
+
+nlohmann::json quantity(double mean, double stderr_) {
+  return {{"mean", mean}, {"stderr", stderr_}, {"effective_samples", 50.0}, {"correlation_strain", 0.05}, {"converged", true}};
+}
+
+// Stores a finished job with the given results and a time series of sigma_xy.
+void finish(Store& store, const Job& job, double sigma_xy, double sigma_yy, double phi, double rate,
+            const std::vector<double>& series) {
+  const ProcessIdentity me = this_process();
+  const auto claimed = store.claim(job.id, me, 3, false);
+  ASSERT_TRUE(claimed);
+  nlohmann::json summary = {{"outcome", "completed"}, {"n_particles", 1000}, {"scene", job.scene}};
+  summary["sigma_xy"] = quantity(sigma_xy, 0.01 * sigma_xy);
+  summary["sigma_yy"] = quantity(sigma_yy, 0.01 * sigma_yy);
+  summary["mu"] = quantity(sigma_xy / sigma_yy, 0.01 * sigma_xy / sigma_yy);
+  summary["phi"] = quantity(phi, 2e-4);
+  summary["shear_rate"] = quantity(rate, 0.0);
+  summary["inertial_number"] = quantity(rate / std::sqrt(sigma_yy), 0.005 * rate / std::sqrt(sigma_yy));
+  summary["z"] = quantity(4.0, 0.01);
+  Timeseries ts;
+  ts.columns = {"step", "strain", "measured", "sigma_xy", "sigma_yy", "shear_rate"};
+  for (std::size_t k = 0; k < series.size(); ++k)
+    ts.rows.push_back({std::to_string(k), std::to_string(0.01 * k), "1", std::to_string(series[k]),
+                       std::to_string(sigma_yy), std::to_string(rate)});
+  ASSERT_TRUE(store.finish_done(*claimed, me, summary, ts, "measured"));
+}
+
+std::vector<double> noisy(std::size_t n, double mean, double sd, std::uint64_t seed, double lo = NAN, double dwell = 0) {
+  grains::Random rng(seed);
+  std::vector<double> x(n);
+  bool up = true;
+  for (double& v : x) {
+    if (dwell > 0 && rng.uniform() < 1 / dwell) up = !up;
+    const double z = rng.uniform() + rng.uniform() + rng.uniform() + rng.uniform() - 2.0;  // ~ sd 0.58
+    v = (dwell > 0 && !up ? lo : mean) + sd * z / 0.577;
+  }
+  return x;
+}
+
+// Synthetic store: fixed Sigma_yy grid 3 x 5 (2 seeds), direct fixed-volume points on the
+// model's phi = 0.6 curve, one bistable and one unimodal fixed-volume point.
+std::string synthetic_store(const ScratchDir& dir) {
+  const std::string path = dir.path("synthetic.sqlite");
+  Store store(path, Store::Access::Write);
+  const nlohmann::json fns = {{"name", "fns"},
+                              {"base_scene", base_scene({{"type", "fixed_normal_stress"}, {"sigma_yy", 1e-3}, {"shear_rate", 1e-3}})},
+                              {"axes", {{{"path", "protocol.sigma_yy"}, {"values", {1e-3, 2e-3, 4e-3}}},
+                                        {{"path", "protocol.shear_rate"}, {"values", {1e-4, 3.16e-4, 1e-3, 3.16e-3, 1e-2}}}}},
+                              {"seeds", 2}};
+  const CampaignSpec a = parse_campaign(fns);
+  const std::vector<Job> ja = expand(a);
+  store.register_campaign(a, ja);
+  for (const Job& j : ja) {
+    const double s = j.scene["protocol"]["sigma_yy"].get<double>(), g = j.scene["protocol"]["shear_rate"].get<double>();
+    const double wobble = j.seed == 1 ? 1.0005 : 0.9995;
+    finish(store, j, model_mu(g, s) * s * wobble, s, model_phi(g, s) * wobble, g, noisy(200, model_mu(g, s) * s, 0.05 * s, j.seed));
+  }
+  // Direct fixed-volume runs at phi = 0.6: the model gives Sigma_yy = 1e-3 (gdot/1e-3)^1.5.
+  const nlohmann::json fv = {{"name", "fv"},
+                             {"base_scene", base_scene({{"type", "fixed_volume"}, {"phi", 0.6}, {"shear_rate", 1e-3}})},
+                             {"axes", {{{"zip", {{{"path", "protocol.phi"}, {"values", {0.6, 0.6, 0.592, 0.5925}}},
+                                                 {{"path", "protocol.shear_rate"}, {"values", {1.5e-3, 2.2e-3, 1e-4, 1e-4}}}}}}}},
+                             {"seeds", 1}};
+  const CampaignSpec b = parse_campaign(fv);
+  const std::vector<Job> jb = expand(b);
+  store.register_campaign(b, jb);
+  for (const Job& j : jb) {
+    const double phi = j.scene["protocol"]["phi"].get<double>(), g = j.scene["protocol"]["shear_rate"].get<double>();
+    if (phi == 0.6) {
+      const double s = 1e-3 * std::pow(g / 1e-3, 1.5);
+      finish(store, j, model_mu(g, s) * s, s, phi, g, noisy(300, model_mu(g, s) * s, 0.05 * s, 7));
+    } else if (phi == 0.592) {  // bistable: switching between 2e-5 and 2e-4
+      finish(store, j, 1.1e-4, 3e-4, phi, g, noisy(3000, 2e-4, 2e-5, 11, 2e-5, 150));
+    } else {  // unimodal
+      finish(store, j, 1e-4, 3e-4, phi, g, noisy(3000, 1e-4, 2e-5, 12));
+    }
+  }
+  return path;
+}
+
+int cli(const ScratchDir& dir, const std::vector<std::string>& args, std::string* out, std::string* err = nullptr) {
+  return run_grains(args, dir.path("cmd"), out, err);
+}
+
+bool is_png(const std::string& path) {
+  const std::string s = read_text(path);
+  return s.size() > 1000 && s.compare(0, 8, "\x89PNG\r\n\x1a\n") == 0;
+}
+
+bool have_gnuplot() { return std::system("command -v gnuplot > /dev/null 2>&1") == 0; }
+
+}  // namespace
+
+TEST(AnalysisCli, BistabilityFindsTheBistablePointAndOnlyIt) {
+  ScratchDir dir("analysis");
+  const std::string db = synthetic_store(dir);
+  std::string out, err;
+  ASSERT_EQ(cli(dir, {"analyse", db, "--what", "bistability", "--format", "json"}, &out, &err), 0) << err;
+  const nlohmann::json j = nlohmann::json::parse(out);
+  const auto& rows = j["bistability"]["rows"];
+  ASSERT_EQ(rows.size(), 4u);  // the fixed-volume state points
+  int bistable = 0;
+  for (const auto& r : rows) {
+    const double phi = r["phi"].get<double>();
+    if (phi == 0.592) {
+      EXPECT_EQ(r["components"], 2);
+      EXPECT_NEAR(r["peak_low"].get<double>(), 2e-5, 5e-6);
+      EXPECT_NEAR(r["peak_high"].get<double>(), 2e-4, 1e-5);
+      EXPECT_GT(r["peak_high_stderr"].get<double>(), 0);
+      ++bistable;
+    } else {
+      EXPECT_TRUE(r["peak_high"].is_null()) << r.dump();
+    }
+  }
+  EXPECT_EQ(bistable, 1);
+  // The table form names the criterion and prints errors.
+  ASSERT_EQ(cli(dir, {"analyse", db, "--what", "bistability"}, &out), 0);
+  EXPECT_NE(out.find("bic"), std::string::npos);
+  EXPECT_NE(out.find("±"), std::string::npos);
+}
+
+TEST(AnalysisCli, ReconstructionMatchesTheDirectRunsAndSlopesHaveTheModelsSigns) {
+  ScratchDir dir("analysis");
+  const std::string db = synthetic_store(dir);
+  std::string out, err;
+  ASSERT_EQ(cli(dir, {"analyse", db, "--what", "reconstruction", "--phi", "0.6,0.59", "--format", "json"}, &out, &err), 0)
+      << err;
+  const nlohmann::json j = nlohmann::json::parse(out);
+  int on_curve = 0;
+  for (const auto& r : j["reconstruction"]["rows"]) {
+    const double phi = r["phi"].get<double>(), s = r["set_sigma_yy"].get<double>();
+    const double exact = 1e-3 * std::exp((0.60 + 0.008 * std::log(s / 1e-3) - phi) / 0.012);
+    EXPECT_NEAR(r["shear_rate"].get<double>() / exact, 1.0, 0.02) << r.dump();  // seeds wobble by 5e-4 in phi
+    ++on_curve;
+  }
+  EXPECT_GE(on_curve, 5);
+  int compared = 0;
+  for (const auto& r : j["direct_comparison"]["rows"]) {
+    if (r["phi"].get<double>() != 0.6) continue;
+    ASSERT_TRUE(r["z_sigma_yy"].is_number()) << r.dump();
+    EXPECT_LT(std::fabs(r["z_sigma_yy"].get<double>()), 3.0) << r.dump();
+    EXPECT_LT(std::fabs(r["z_sigma_xy"].get<double>()), 3.0) << r.dump();
+    ++compared;
+  }
+  EXPECT_EQ(compared, 2);
+  // Slopes: mu rises with I, phi falls with I at fixed Sigma_yy and at fixed rate: no pink, no green.
+  ASSERT_EQ(cli(dir, {"analyse", db, "--what", "slopes", "--format", "csv", "--section", "windows"}, &out, &err), 0) << err;
+  EXPECT_EQ(out.rfind("derivative,at_fixed,value,sign,I_lo,I_hi,intervals,significant_intervals\n", 0), 0u) << out;
+  EXPECT_EQ(out.find("dmu_dI"), std::string::npos) << out;
+  EXPECT_NE(out.find("dphi_dI,shear_rate,"), std::string::npos);
+  EXPECT_EQ(out.find("dphi_dI,shear_rate,0.001,1,"), std::string::npos) << "no dphi/dI|gdot > 0 window: " << out;
+  ASSERT_EQ(cli(dir, {"analyse", db, "--what", "slopes", "--format", "json"}, &out), 0);
+  const nlohmann::json s = nlohmann::json::parse(out);
+  ASSERT_FALSE(s["slope_identity"]["rows"].empty());
+  for (const auto& r : s["slope_identity"]["rows"]) EXPECT_EQ(r["same_sign"], 1) << r.dump();
+  // Everything at once, as tables.
+  ASSERT_EQ(cli(dir, {"analyse", db}, &out, &err), 0) << err;
+  for (const char* section : {"== bistability", "== reconstruction", "== direct_comparison", "== slopes", "== windows",
+                              "== slope_identity", "== banding"})
+    EXPECT_NE(out.find(section), std::string::npos) << section;
+  EXPECT_NE(out.find("has banding profiles"), std::string::npos) << "banding is reported as unavailable";
+}
+
+TEST(AnalysisCli, BadInputIsNamed) {
+  ScratchDir dir("analysis");
+  std::string out, err;
+  EXPECT_EQ(cli(dir, {"analyse", dir.path("none.sqlite")}, &out, &err), 2);
+  EXPECT_NE(err.find("no campaign store at"), std::string::npos) << err;
+  write_json(dir.path("x.sqlite"), {{"not", "sqlite"}});
+  EXPECT_EQ(cli(dir, {"plot", dir.path("x.sqlite"), "--figure", "mu_I", "--out", dir.path("a.png")}, &out, &err), 2);
+  EXPECT_NE(err.find("is not an SQLite database"), std::string::npos) << err;
+  {
+    Store empty(dir.path("empty.sqlite"), Store::Access::Write);
+  }
+  EXPECT_EQ(cli(dir, {"analyse", dir.path("empty.sqlite"), "--what", "slopes"}, &out, &err), 2);
+  EXPECT_NE(err.find("no finished jobs in"), std::string::npos) << err;
+  const std::string db = synthetic_store(dir);
+  EXPECT_EQ(cli(dir, {"plot", db, "--figure", "mu_J", "--out", dir.path("a.png")}, &out, &err), 2);
+  EXPECT_NE(err.find("unknown figure 'mu_J'; allowed: mu_I, phi_I, fixed_rate, flow_curves, histograms, spacetime"),
+            std::string::npos)
+      << err;
+  EXPECT_EQ(cli(dir, {"plot", db, "--figure", "mu_I", "--out", dir.path("a.pdf")}, &out, &err), 2);
+  EXPECT_NE(err.find("unknown image format '.pdf'; allowed: .png, .svg"), std::string::npos) << err;
+  EXPECT_EQ(cli(dir, {"plot", db, "--figure", "spacetime", "--out", dir.path("s.png")}, &out, &err), 2);
+  EXPECT_NE(err.find("has banding profiles"), std::string::npos) << err;
+  EXPECT_EQ(cli(dir, {"analyse", db, "--what", "reconstruction", "--format", "csv"}, &out, &err), 2);
+  EXPECT_NE(err.find("--format csv writes one table"), std::string::npos) << err;
+  EXPECT_EQ(cli(dir, {"analyse", db, "--campaign", "nope"}, &out, &err), 2);
+  EXPECT_NE(err.find("campaign 'nope' is not in"), std::string::npos) << err;
+  EXPECT_EQ(cli(dir, {"analyse", db, "--what", "bistability", "--quantity", "no_such_column"}, &out, &err), 2);
+  EXPECT_NE(err.find("have no column 'no_such_column'"), std::string::npos) << err;
+}
+
+TEST(AnalysisCli, FiguresAreDrawn) {
+  if (!have_gnuplot()) GTEST_SKIP() << "gnuplot is not installed (scripts/setup.sh installs gnuplot-nox)";
+  ScratchDir dir("analysis");
+  const std::string db = synthetic_store(dir);
+  std::string out, err;
+  for (const char* figure : {"mu_I", "phi_I", "fixed_rate", "flow_curves", "histograms"}) {
+    const std::string png = dir.path(std::string(figure) + ".png");
+    const std::string campaign = figure == std::string("histograms") ? "fv" : "fns";
+    ASSERT_EQ(cli(dir, {"plot", db, "--figure", figure, "--out", png, "--campaign", campaign}, &out, &err), 0)
+        << figure << ": " << err;
+    EXPECT_TRUE(is_png(png)) << figure;
+  }
+  // flow_curves with the direct runs (all campaigns) and SVG output; data kept on request.
+  const std::string svg = dir.path("flow.svg");
+  ASSERT_EQ(cli(dir, {"plot", db, "--figure", "flow_curves", "--out", svg, "--data-dir", dir.path("flow_data")}, &out, &err), 0)
+      << err;
+  EXPECT_NE(read_text(svg).find("<svg"), std::string::npos);
+  EXPECT_TRUE(std::filesystem::exists(dir.path("flow_data/figure.gp")));
+  EXPECT_TRUE(std::filesystem::exists(dir.path("flow_data/direct_0.dat")));
+}
+
+TEST(AnalysisCli, ProfilesOfARealCampaignAreStoredAnalysedAndDrawn) {
+  ScratchDir dir("analysis");
+  nlohmann::json scene = tiny_scene(0.3);
+  scene["run"]["sample_every_strain"] = 0.01;
+  scene["observables"] = {{"profiles", {{"bins", 4}, {"axis", "both"}, {"every_strain", 0.01}}}};
+  const nlohmann::json c = {{"name", "prof"},
+                            {"base_scene", scene},
+                            {"axes", {{{"path", "protocol.shear_rate"}, {"values", {0.01}}}}},
+                            {"seeds", 1},
+                            {"store", {{"path", dir.path("prof.sqlite")}, {"timeseries", "all"}}},
+                            {"resources", {{"concurrent_jobs", 1}}}};
+  write_json(dir.path("prof.json"), c);
+  std::string out, err;
+  ASSERT_EQ(cli(dir, {"campaign", "run", dir.path("prof.json"), "--quiet"}, &out, &err), 0) << err;
+  const std::string db = dir.path("prof.sqlite");
+  {
+    Database d(db, Database::Mode::ReadOnly);
+    // 0.32 strain of samples (transient 0.02 + 0.3), 4 slabs, both axes, all rows kept.
+    EXPECT_EQ(d.scalar_integer("SELECT count(*) FROM profiles WHERE axis = 'y'"), 32 * 4);
+    EXPECT_EQ(d.scalar_integer("SELECT count(*) FROM profiles WHERE axis = 'z'"), 32 * 4);
+    EXPECT_EQ(d.scalar_integer("SELECT count(*) FROM profiles WHERE axis = 'z' AND sigma_xy IS NULL"), 0);
+    EXPECT_EQ(d.scalar_integer("SELECT count(DISTINCT bin) FROM profiles"), 4);
+  }
+  ASSERT_EQ(cli(dir, {"analyse", db, "--what", "banding", "--format", "json"}, &out, &err), 0) << err;
+  const nlohmann::json j = nlohmann::json::parse(out);
+  ASSERT_EQ(j["banding"]["rows"].size(), 2u);
+  EXPECT_EQ(j["banding"]["rows"][0]["axis"], "y");
+  EXPECT_EQ(j["banding"]["rows"][0]["quantity"], "inertial_number");
+  EXPECT_EQ(j["banding"]["rows"][1]["quantity"], "sigma_xy");
+  EXPECT_EQ(j["banding"]["rows"][1]["samples"], 30);
+  if (!have_gnuplot()) GTEST_SKIP() << "gnuplot is not installed";
+  for (const char* axis : {"y", "z"}) {
+    const std::string png = dir.path(std::string("st_") + axis + ".png");
+    ASSERT_EQ(cli(dir, {"plot", db, "--figure", "spacetime", "--axis", axis, "--out", png}, &out, &err), 0) << err;
+    EXPECT_TRUE(is_png(png));
+  }
+}
