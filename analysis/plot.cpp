@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
@@ -21,7 +22,8 @@ namespace grains::analysis {
 namespace fs = std::filesystem;
 
 const std::vector<std::string>& plot_figures() {
-  static const std::vector<std::string> f = {"mu_I", "phi_I", "fixed_rate", "flow_curves", "histograms", "spacetime"};
+  static const std::vector<std::string> f = {"mu_I",       "phi_I",      "fixed_rate", "flow_curves",
+                                             "histograms", "timeseries", "spacetime"};
   return f;
 }
 
@@ -267,11 +269,15 @@ void figure_flow_curves(campaign::Store& store, const PlotOptions& o) {
   for (std::size_t k = 0; k < direct.size(); ++k) direct_files.push_back(f.data("direct_" + std::to_string(k) + ".dat", curve_table(direct[k].second)));
 
   std::ostringstream& s = f.script();
-  s << "set multiplot layout 1,2 title 'Fixed-volume flow curves: faded = fixed Σ_{yy} data, grey-black = reconstructed at fixed φ, "
+  // Two panels over one shared key (the left panel's entries) in the bottom strip.
+  s << "set multiplot title 'Fixed-volume flow curves: faded = fixed Σ_{yy} data, grey to black = reconstructed at fixed φ, "
        "colour = direct fixed-V runs'\n"
-    << "set logscale xy\nset format x '10^{%L}'\nset format y '10^{%L}'\nset xlabel 'γ̇_d'\nset key left top box opaque font ',9'\n";
+    << "set logscale xy\nset format x '10^{%L}'\nset format y '10^{%L}'\nset xlabel 'γ̇_d'\n";
   for (int panel = 0; panel < 2; ++panel) {
     const bool xy = panel == 0;
+    s << "set origin " << (xy ? "0" : "0.5") << ", 0.3\nset size 0.5, 0.65\n";
+    if (xy) s << "set key at screen 0.03, 0.25 left top horizontal maxcols 4 font ',9' samplen 2 spacing 1.1\n";
+    else s << "unset key\n";
     s << "set ylabel '" << (xy ? "Σ_{xy}" : "Σ_{yy}") << "'\nplot ";
     const char* ycol = xy ? "9" : "11";
     for (std::size_t k = 0; k < curves.size(); ++k)
@@ -325,27 +331,84 @@ void plot_histogram_panel(Figure& f, const std::string& name, const Histogram& h
     << " with lines lw 2 lc rgb '#d62728' title '2 Gaussians" << (a.chosen_components == 2 ? " (chosen)" : "") << "'\n";
 }
 
-void figure_histograms(campaign::Store& store, const PlotOptions& o) {
+// The bistability results the histograms and timeseries figures draw, filtered by the options.
+std::vector<BistabilityResult> chosen_results(campaign::Store& store, const PlotOptions& o) {
   std::vector<BistabilityResult> results = analyse_bistability(store, o.selection, o.bistability);
-  if (!o.state_point.empty()) {
-    std::erase_if(results, [&](const BistabilityResult& r) { return r.point.state_point_id.rfind(o.state_point, 0) != 0; });
-    if (results.empty()) throw InputError("no analysed state point starts with " + o.state_point);
-  }
+  std::erase_if(results, [&](const BistabilityResult& r) {
+    if (o.shear_rate > 0 && std::fabs(r.point.set_shear_rate - o.shear_rate) > 1e-6 * o.shear_rate) return true;
+    if (!o.phi_targets.empty() && std::none_of(o.phi_targets.begin(), o.phi_targets.end(),
+                                               [&](double p) { return std::fabs(p - r.point.set_phi) < 1e-9; }))
+      return true;
+    if (!o.state_points.empty() &&
+        std::none_of(o.state_points.begin(), o.state_points.end(),
+                     [&](const std::string& id) { return r.point.state_point_id.rfind(id, 0) == 0; }))
+      return true;
+    return false;
+  });
+  if (results.empty()) throw InputError("figure " + o.figure + ": no state point matches --phi, --shear-rate and --state-point");
   if (results.size() > 12)
-    throw InputError("figure histograms: " + std::to_string(results.size()) +
-                     " state points are too many for one figure (at most 12); choose one with --state-point or --campaign");
+    throw InputError("figure " + o.figure + ": " + std::to_string(results.size()) +
+                     " state points are too many for one figure (at most 12); choose with --phi, --shear-rate, "
+                     "--state-point or --campaign");
+  std::sort(results.begin(), results.end(), [](const BistabilityResult& a, const BistabilityResult& b) {
+    return a.point.set_shear_rate != b.point.set_shear_rate ? a.point.set_shear_rate < b.point.set_shear_rate
+                                                            : a.point.set_phi < b.point.set_phi;
+  });
+  return results;
+}
+
+std::string point_label(const StatePoint& p) {
+  std::ostringstream t;
+  std::string protocol = p.protocol;
+  std::replace(protocol.begin(), protocol.end(), '_', ' ');
+  t << protocol << " φ = " << p.set_phi << ", γ̇_d = " << p.set_shear_rate;
+  return t.str();
+}
+
+void figure_timeseries(campaign::Store& store, const PlotOptions& o) {
+  const std::vector<BistabilityResult> results = chosen_results(store, o);
+  Figure f(o);
+  std::ostringstream& s = f.script();
+  s << "set xlabel 'strain γ̇t (measured window, realisations one after another)'\nset ylabel 'Σ_{xy}'\n"
+    << "set logscale y\nset format y '10^{%L}'\nset key outside right top font ',10'\n"
+    << "set title 'Σ_{xy} time series at fixed volume, sampled every " << num(job_sample_strain(store, results[0].point.job_ids[0]))
+    << " strain; dotted: stationary values (maxima of the chosen fit)'\n";
+  std::ostringstream plot;
+  plot << "plot ";
+  int arrow = 1;
+  for (std::size_t k = 0; k < results.size(); ++k) {
+    const BistabilityResult& r = results[k];
+    const double ds = job_sample_strain(store, r.point.job_ids[0]);
+    std::ostringstream d;
+    d << "# strain " << r.quantity << "\n";
+    for (std::size_t t = 0; t < r.series.size(); ++t) d << num(ds * (t + 1)) << ' ' << num(r.series[t]) << '\n';
+    const std::string file = f.data("series_" + std::to_string(k) + ".dat", d.str());
+    for (double p : r.fit.peaks)
+      s << "set arrow " << arrow++ << " from graph 0, first " << num(p) << " to graph 1, first " << num(p) << " nohead dt 3 lw 2 lc rgb '"
+        << distinct(k) << "'\n";
+    plot << (k ? ", " : "") << file << " using 1:2 with lines lw 1.5 lc rgb '" << distinct(k) << "' title '" << point_label(r.point)
+         << " (" << r.fit.peaks.size() << (r.fit.peaks.size() == 1 ? " peak" : " peaks") << ")'";
+  }
+  s << plot.str() << "\n";
+  f.render();
+}
+
+void figure_histograms(campaign::Store& store, const PlotOptions& o) {
+  const std::vector<BistabilityResult> results = chosen_results(store, o);
   Figure f(o);
   const int cols = results.size() <= 1 ? 1 : (results.size() <= 4 ? 2 : 3);
   const int rows = static_cast<int>((results.size() + cols - 1) / cols);
-  f.script() << "set multiplot layout " << rows << "," << cols << " title 'P(" << o.bistability.quantity
-             << ") with one- and two-Gaussian fits (dotted: stationary values)'\nset key top right font ',9'\n";
+  f.script() << "set multiplot layout " << rows << "," << cols << " title 'P("
+             << (o.bistability.quantity == "sigma_xy" ? std::string("Σ_{xy}") : o.bistability.quantity)
+             << ") with one- and two-Gaussian fits (dotted: stationary values)'\nset key top right font ',9'\n"
+             << "set format y ''\n";
   for (std::size_t k = 0; k < results.size(); ++k) {
     const BistabilityResult& r = results[k];
     std::ostringstream t;
-    t << r.point.protocol << " φ = " << r.point.set_phi << ", γ̇_d = " << r.point.set_shear_rate << ": "
-      << r.fit.peaks.size() << (r.fit.peaks.size() == 1 ? " peak" : " peaks");
-    plot_histogram_panel(f, "hist_" + std::to_string(k), r.histogram, r.fit, r.quantity == "sigma_xy" ? "Σ_{xy}" : r.quantity,
-                         t.str(), {});
+    t << point_label(r.point) << ": " << r.fit.peaks.size() << (r.fit.peaks.size() == 1 ? " peak" : " peaks");
+    std::string q = r.quantity;
+    std::replace(q.begin(), q.end(), '_', ' ');
+    plot_histogram_panel(f, "hist_" + std::to_string(k), r.histogram, r.fit, r.quantity == "sigma_xy" ? "Σ_{xy}" : q, t.str(), {});
   }
   f.script() << "unset multiplot\n";
   f.render();
@@ -416,6 +479,7 @@ void make_plot(campaign::Store& store, const PlotOptions& o) {
   else if (o.figure == "fixed_rate") figure_fixed_rate(store, o);
   else if (o.figure == "flow_curves") figure_flow_curves(store, o);
   else if (o.figure == "histograms") figure_histograms(store, o);
+  else if (o.figure == "timeseries") figure_timeseries(store, o);
   else if (o.figure == "spacetime") figure_spacetime(store, o);
   else {
     std::string list;

@@ -10,6 +10,7 @@
 //   flow_curves  Sigma_xy(gdot_d) and Sigma_yy(gdot_d): faded fixed-Sigma_yy data, reconstructed
 //                fixed-phi contours (grey to black) and direct fixed-volume points (Fig. 1g,h)
 //   histograms   P(Sigma_xy) of each fixed-volume state point with its one- and two-Gaussian fits
+//   timeseries   Sigma_xy(strain) of each fixed-volume state point, stationary values dotted (Fig. 1f)
 //   spacetime    a job's profile as a space-time map with its local-value histogram (Figs. 2a, 3a)
 #include <string>
 #include <vector>
@@ -23,10 +24,12 @@ struct PlotOptions {
   std::string figure;             // one of plot_figures()
   std::string out;                // .png or .svg
   Selection selection;
-  std::vector<double> phi_targets;  // flow_curves: reconstructed contours (empty: defaults)
+  std::vector<double> phi_targets;  // flow_curves: reconstructed contours (empty: defaults);
+                                    // histograms, timeseries: only state points at these phi
+  double shear_rate = 0;            // histograms, timeseries: only state points at this rate (0: all)
   std::string job;                // spacetime: job id prefix (default: the first with profiles)
   std::string axis;               // spacetime: y or z (default: the job's first)
-  std::string state_point;        // histograms: only this state point (prefix)
+  std::vector<std::string> state_points;  // histograms, timeseries: only these (id prefixes)
   BistabilityOptions bistability;
   std::string data_dir;           // keep the data and script here ("" : a scratch directory, removed)
   std::string title;              // optional figure title

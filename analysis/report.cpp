@@ -26,6 +26,12 @@ Cell opt_num(const nlohmann::json& j, const char* key) {
   return it != j.end() && it->is_number() ? Cell::num(it->get<double>()) : Cell{};
 }
 
+double ashman_d(const MixtureFit& two) {
+  if (two.components.size() != 2) return NAN;
+  const GaussianComponent &a = two.components[0], &b = two.components[1];
+  return std::fabs(b.mean - a.mean) / std::sqrt(0.5 * (a.sigma * a.sigma + b.sigma * b.sigma));
+}
+
 std::vector<Section> bistability_sections(campaign::Store& store, const AnalysisOptions& o) {
   const std::vector<BistabilityResult> results = analyse_bistability(store, o.selection, o.bistability);
   Section s;
@@ -33,7 +39,7 @@ std::vector<Section> bistability_sections(campaign::Store& store, const Analysis
   s.title = "P(" + o.bistability.quantity + ") of each state point: one or two Gaussians (" +
             criterion_name(o.bistability.peaks.criterion) + " for correlated samples), peaks = stationary values";
   s.columns = {"state_point", "protocol", "phi", "shear_rate", "n", "samples", "inefficiency", "components",
-               "delta_criterion", "peak_low", "peak_high", "weight_high", "bimodal_fraction", "mean"};
+               "delta_criterion", "peak_low", "peak_high", "weight_high", "bimodal_fraction", "ashman_d", "mean"};
   for (const BistabilityResult& r : results) {
     const PeakAnalysis& f = r.fit;
     Cell lo = Cell::val({f.peaks.front(), f.peak_stderr.front()});
@@ -44,11 +50,14 @@ std::vector<Section> bistability_sections(campaign::Store& store, const Analysis
                       Cell::num(r.point.set_phi), Cell::num(r.point.set_shear_rate), Cell::num(r.point.realisations),
                       Cell::num(static_cast<double>(r.series.size())), Cell::num(f.inefficiency),
                       Cell::num(f.chosen_components), Cell::num(f.criterion_one - f.criterion_two), lo, hi, weight,
-                      f.chosen_components == 2 ? Cell::num(f.bimodal_fraction) : Cell{},
+                      f.chosen_components == 2 ? Cell::num(f.bimodal_fraction) : Cell{}, Cell::num(ashman_d(f.two)),
                       std::isfinite(mean.mean) ? Cell::val(mean) : Cell{}});
   }
   s.notes.push_back("delta_criterion = criterion(1 Gaussian) - criterion(2 Gaussians): > 0 chooses two. A chosen "
                     "two-component fit with a single maximum is one stationary value (peak_high empty).");
+  s.notes.push_back("bimodal_fraction: block-bootstrap refits that keep two maxima; ashman_d = |m2 - m1| / "
+                    "sqrt((s1^2 + s2^2) / 2) of the two-Gaussian fit (> 2: cleanly separated peaks; a skewed single "
+                    "peak can pass the criterion with d < 2)");
   return {s};
 }
 
@@ -137,17 +146,19 @@ std::vector<Section> slope_sections(campaign::Store& store, const AnalysisOption
   id.name = "slope_identity";
   id.title = "dSigma_yy/dgdot|phi: (2 Sigma_yy/gdot)(dphi/dI|Sigma)/(dphi/dI|gdot) against the reconstructed curves";
   id.columns = {"phi", "sigma_yy_lo", "sigma_yy_hi", "shear_rate_mid", "I_mid", "dphi_dI_at_sigma_yy",
-                "dphi_dI_at_shear_rate", "predicted", "reconstructed", "same_sign"};
+                "dphi_dI_at_shear_rate", "predicted", "reconstructed", "same_sign", "same_cell"};
   if (curves.size() >= 2) {
     const std::vector<double> targets = o.phi_targets.empty() ? default_phi_targets(curves) : o.phi_targets;
     for (const IdentityCheck& c : check_slope_identity(curves, targets))
       id.rows.push_back({Cell::num(c.phi), Cell::num(c.set_sigma_yy_lo), Cell::num(c.set_sigma_yy_hi),
                          Cell::num(c.shear_rate_mid), Cell::num(c.inertial_number_mid), Cell::val(c.dphi_dI_at_sigma),
                          Cell::val(c.dphi_dI_at_rate), Cell::val(c.predicted), Cell::val(c.reconstructed),
-                         Cell::flag(c.same_sign)});
+                         Cell::flag(c.same_sign), Cell::flag(c.same_cell)});
   }
   id.notes.push_back("partial derivatives bilinear in (ln gdot, ln sigma_yy) in the grid cell at the segment midpoint; "
                      "errors: Monte Carlo over the phi errors (robust spread)");
+  id.notes.push_back("same_cell = 1: both crossings lie in the midpoint's grid cell, where the bilinear prediction equals "
+                     "the reconstructed secant identically; rows with 0 compare different data (curvature of phi)");
   if (id.rows.empty()) id.notes.push_back("no reconstructed segment lies inside a grid cell of shared shear rates");
   return {sl, win, id};
 }

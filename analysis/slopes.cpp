@@ -148,6 +148,12 @@ std::vector<IdentityCheck> check_slope_identity(const std::vector<FixedStressCur
     // Both quantities for given phi values of the two rows; false when undefined.
     struct Eval {
       double lgm, dphi_sigma, dphi_rate, predicted, reconstructed;
+      bool same_cell;
+    };
+    auto cell_of = [&](double x) {
+      std::size_t i = 0;
+      while (i + 2 < lg.size() && x > lg[i + 1]) ++i;
+      return i;
     };
     auto evaluate = [&](const std::vector<double>& fa, const std::vector<double>& fb, double target, Eval& e) {
       const std::vector<double> ca = crossings(lg, fa, target), cb = crossings(lg, fb, target);
@@ -166,6 +172,7 @@ std::vector<IdentityCheck> check_slope_identity(const std::vector<FixedStressCur
       e.dphi_rate = -2.0 * f_ls / im;    // dI/I = -dln Sigma / 2 at fixed gdot
       e.predicted = (2.0 * sm / gm) * e.dphi_sigma / e.dphi_rate;
       e.reconstructed = (lsb - lsa) / (cb[0] - ca[0]) * sm / gm;  // dln Sigma/dln gdot x Sigma/gdot
+      e.same_cell = cell_of(ca[0]) == i && cell_of(cb[0]) == i;
       return true;
     };
     std::vector<double> fa, fb, ea, eb;
@@ -210,6 +217,7 @@ std::vector<IdentityCheck> check_slope_identity(const std::vector<FixedStressCur
       c.predicted.stderr_ = robust_sd(s3);
       c.reconstructed.stderr_ = robust_sd(s4);
       c.same_sign = (c.predicted.mean > 0) == (c.reconstructed.mean > 0);
+      c.same_cell = e.same_cell;
       out.push_back(c);
     }
   }

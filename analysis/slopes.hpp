@@ -65,6 +65,10 @@ struct IdentityCheck {
   Value predicted;      // (2 Sigma_yy / gdot)(dphi/dI|_Sigma)/(dphi/dI|_gdot)
   Value reconstructed;  // Delta Sigma_yy / Delta gdot of the reconstructed segment
   bool same_sign = false;
+  // Both crossings and the midpoint in one grid cell: then the bilinear prediction equals the
+  // reconstructed secant identically (the identity is exact for the bilinear interpolant), so
+  // only rows with same_cell = false test the data beyond the reconstruction itself.
+  bool same_cell = false;
 };
 std::vector<IdentityCheck> check_slope_identity(const std::vector<FixedStressCurve>& curves,
                                                 const std::vector<double>& phi_targets, int mc = 400,

@@ -21,8 +21,10 @@ struct AnalyseArgs {
 };
 
 struct PlotArgs {
-  std::string db, campaign, figure, out, job, axis, state_point, data_dir, title, criterion = "bic";
+  std::string db, campaign, figure, out, job, axis, data_dir, title, criterion = "bic";
+  std::vector<std::string> state_points;
   std::vector<double> phi;
+  double shear_rate = 0;
   std::vector<std::string> protocols = {"fixed_volume"};
 };
 
@@ -68,7 +70,8 @@ int plot(const PlotArgs& a) {
   o.phi_targets = a.phi;
   o.job = a.job;
   o.axis = a.axis;
-  o.state_point = a.state_point;
+  o.state_points = a.state_points;
+  o.shear_rate = a.shear_rate;
   o.data_dir = a.data_dir;
   o.title = a.title;
   o.bistability = bistability_options(a.criterion, a.protocols, "sigma_xy", 200);
@@ -113,15 +116,19 @@ void add_analysis_commands(CLI::App& app, Action& action) {
       "plot", "figures from a campaign store, drawn by gnuplot, e.g.\n"
               "  grains plot results/fig1_small.sqlite --figure mu_I --out results/figs/mu_I.png");
   pl->add_option("db", p->db, "SQLite store of a campaign")->required();
-  pl->add_option("--figure", p->figure, "mu_I, phi_I, fixed_rate, flow_curves, histograms or spacetime")->required();
+  pl->add_option("--figure", p->figure, "mu_I, phi_I, fixed_rate, flow_curves, histograms, timeseries or spacetime")->required();
   pl->add_option("--out,-o", p->out, "output image: .png or .svg")->required();
   pl->add_option("--campaign", p->campaign, "only this campaign's jobs");
-  pl->add_option("--phi", p->phi, "flow_curves: volume fractions of the reconstructed contours")
+  pl->add_option("--phi", p->phi,
+                 "flow_curves: volume fractions of the reconstructed contours; histograms, timeseries: only state points at these")
       ->allow_extra_args(false)
       ->delimiter(',');
   pl->add_option("--job", p->job, "spacetime: job id prefix (default: the first job with profiles)");
   pl->add_option("--axis", p->axis, "spacetime: y or z (default: the job's first)")->check(CLI::IsMember({"y", "z"}));
-  pl->add_option("--state-point", p->state_point, "histograms: only this state point (id prefix)");
+  pl->add_option("--state-point", p->state_points, "histograms, timeseries: only these state points (id prefixes)")
+      ->allow_extra_args(false)
+      ->delimiter(',');
+  pl->add_option("--shear-rate", p->shear_rate, "histograms, timeseries: only state points at this shear rate");
   pl->add_option("--protocols", p->protocols, "histograms: protocols whose state points are drawn (default fixed_volume; 'all')")
       ->allow_extra_args(false)  // one value list per option, so DB may follow
       ->delimiter(',');

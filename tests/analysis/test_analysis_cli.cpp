@@ -205,7 +205,7 @@ TEST(AnalysisCli, BadInputIsNamed) {
   EXPECT_NE(err.find("no finished jobs in"), std::string::npos) << err;
   const std::string db = synthetic_store(dir);
   EXPECT_EQ(cli(dir, {"plot", db, "--figure", "mu_J", "--out", dir.path("a.png")}, &out, &err), 2);
-  EXPECT_NE(err.find("unknown figure 'mu_J'; allowed: mu_I, phi_I, fixed_rate, flow_curves, histograms, spacetime"),
+  EXPECT_NE(err.find("unknown figure 'mu_J'; allowed: mu_I, phi_I, fixed_rate, flow_curves, histograms, timeseries, spacetime"),
             std::string::npos)
       << err;
   EXPECT_EQ(cli(dir, {"plot", db, "--figure", "mu_I", "--out", dir.path("a.pdf")}, &out, &err), 2);
@@ -225,9 +225,9 @@ TEST(AnalysisCli, FiguresAreDrawn) {
   ScratchDir dir("analysis");
   const std::string db = synthetic_store(dir);
   std::string out, err;
-  for (const char* figure : {"mu_I", "phi_I", "fixed_rate", "flow_curves", "histograms"}) {
+  for (const char* figure : {"mu_I", "phi_I", "fixed_rate", "flow_curves", "histograms", "timeseries"}) {
     const std::string png = dir.path(std::string(figure) + ".png");
-    const std::string campaign = figure == std::string("histograms") ? "fv" : "fns";
+    const std::string campaign = figure == std::string("histograms") || figure == std::string("timeseries") ? "fv" : "fns";
     ASSERT_EQ(cli(dir, {"plot", db, "--figure", figure, "--out", png, "--campaign", campaign}, &out, &err), 0)
         << figure << ": " << err;
     EXPECT_TRUE(is_png(png)) << figure;
@@ -239,6 +239,13 @@ TEST(AnalysisCli, FiguresAreDrawn) {
   EXPECT_NE(read_text(svg).find("<svg"), std::string::npos);
   EXPECT_TRUE(std::filesystem::exists(dir.path("flow_data/figure.gp")));
   EXPECT_TRUE(std::filesystem::exists(dir.path("flow_data/direct_0.dat")));
+  // Histograms of chosen state points only.
+  ASSERT_EQ(cli(dir, {"plot", db, "--figure", "histograms", "--shear-rate", "1e-4", "--out", dir.path("h.png"),
+                      "--data-dir", dir.path("h_data")}, &out, &err), 0) << err;
+  EXPECT_TRUE(std::filesystem::exists(dir.path("h_data/hist_1.dat")));
+  EXPECT_FALSE(std::filesystem::exists(dir.path("h_data/hist_2.dat")));
+  EXPECT_EQ(cli(dir, {"plot", db, "--figure", "histograms", "--phi", "0.3", "--out", dir.path("h.png")}, &out, &err), 2);
+  EXPECT_NE(err.find("no state point matches"), std::string::npos) << err;
 }
 
 TEST(AnalysisCli, ProfilesOfARealCampaignAreStoredAnalysedAndDrawn) {
