@@ -370,8 +370,8 @@ void figure_timeseries(campaign::Store& store, const PlotOptions& o) {
   Figure f(o);
   std::ostringstream& s = f.script();
   s << "set xlabel 'strain γ̇t (measured window, realisations one after another)'\nset ylabel 'Σ_{xy}'\n"
-    << "set logscale y\nset format y '10^{%L}'\nset key outside right top font ',10'\n"
-    << "set title 'Σ_{xy} time series at fixed volume, sampled every " << num(job_sample_strain(store, results[0].point.job_ids[0]))
+    << "set logscale y\nset format y '10^{%L}'\nset key below font ',10'\n"
+    << "set title 'Σ_{xy} at fixed volume, every " << num(job_sample_strain(store, results[0].point.job_ids[0]))
     << " strain; dotted: stationary values (maxima of the chosen fit)'\n";
   std::ostringstream plot;
   plot << "plot ";

@@ -69,19 +69,19 @@ TEST(Checkpoint, InterruptedRunResumesToTheSameSummary) {
   s.run.transient_strain = 0.1;
   s.run.measure_strain = 0.3;
   s.json = {{"test", "interrupted"}};  // identifies the scene in the checkpoint header
-  const nlohmann::json straight = Runner(s, RunOptions{"", 1, false, 0}).run();
+  const nlohmann::json straight = Runner(s, RunOptions{"", 1, false, 0, ""}).run();
   {
-    Runner r(s, RunOptions{dir, 1, false, 0});
+    Runner r(s, RunOptions{dir, 1, false, 0, ""});
     r.stop_after_steps(12345);
     EXPECT_THROW(r.run(), Interrupted);
   }
   ASSERT_TRUE(std::filesystem::exists(Runner::checkpoint_path(dir)));
   {  // a second interruption, from the resumed run
-    Runner r(s, RunOptions{dir, 1, false, 0});
+    Runner r(s, RunOptions{dir, 1, false, 0, ""});
     r.stop_after_steps(9000);
     EXPECT_THROW(r.resume(), Interrupted);
   }
-  Runner r(s, RunOptions{dir, 1, false, 0});
+  Runner r(s, RunOptions{dir, 1, false, 0, ""});
   const nlohmann::json resumed = r.resume();
   EXPECT_EQ(resumed["resumes"], 2);
   nlohmann::json a = results_only(straight), b = results_only(resumed);
