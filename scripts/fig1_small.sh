@@ -3,7 +3,9 @@
 # runs campaigns/fig1_small.json and campaigns/fig1_small_fixed_volume.json into
 # results/fig1_small.sqlite (resuming: finished jobs are skipped; 1.2 job-hours, 45 min on 2 cores from
 # scratch), then writes the analysis tables and the figures under results/fig1_small/.
-# With --no-run it only analyses and draws from the store as it is.
+# With --no-run it only analyses and draws from the store as it is. The store is committed
+# compressed (results/fig1_small.sqlite.xz, 1 MB): it is unpacked when results/fig1_small.sqlite
+# is missing, and packed again after a run.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 run=1
@@ -12,9 +14,12 @@ scripts/setup.sh build >/dev/null
 G=build/app/grains
 DB=results/fig1_small.sqlite
 OUT=results/fig1_small
+if [ ! -f "$DB" ] && [ -f "$DB.xz" ]; then xz -dkc "$DB.xz" > "$DB"; fi
 if [ "$run" = 1 ]; then
   $G campaign run campaigns/fig1_small.json
   $G campaign run campaigns/fig1_small_fixed_volume.json
+  sqlite3 "$DB" "PRAGMA wal_checkpoint(TRUNCATE); VACUUM;"
+  xz -9 -kfc "$DB" > "$DB.xz"
 fi
 mkdir -p "$OUT/figs"
 $G campaign status "$DB" > "$OUT/status.txt"

@@ -5,7 +5,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD_DIR=${1:-build}
 
-PACKAGES="build-essential cmake libeigen3-dev nlohmann-json3-dev libsqlite3-dev sqlite3 libssl-dev libgtest-dev libcli11-dev libvalijson-dev gnuplot-nox"
+PACKAGES="build-essential cmake libeigen3-dev nlohmann-json3-dev libsqlite3-dev sqlite3 libssl-dev libgtest-dev libcli11-dev libvalijson-dev gnuplot-nox xz-utils"
 missing=""
 for p in $PACKAGES; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"
