@@ -5,6 +5,7 @@ add_library(grains_campaign
   campaign_spec.cpp
   sqlite_db.cpp
   store.cpp
+  store_schema.cpp
   job_outputs.cpp
   process_identity.cpp
   job_process.cpp
