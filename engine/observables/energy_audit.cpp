@@ -3,60 +3,39 @@
 #include <algorithm>
 #include <cmath>
 
+#include "contact/observed_pair_loop.hpp"
+
 namespace grains {
 
 void EnergyAudit::contact_forces(ParticleState& p, const LeesEdwardsBox& box, NeighborList& list,
                                  const HookeanContact& law, double dt, ContactStepStats& stats) {
-  stats = ContactStepStats{};
-  std::fill(p.force.begin(), p.force.end(), Vec3{});
-  std::fill(p.torque.begin(), p.torque.end(), Vec3{});
-  double dn = 0, dtan = 0;
-  for (std::size_t k = 0; k < list.size(); ++k) {
-    const std::int32_t i = list.pair_i[k], j = list.pair_j[k];
-    const Body& a = p.body[i];
-    const Body& b = p.body[j];
-    double dvx;
-    const Vec3 d = box.minimum_image({a.x - b.x, a.y - b.y, a.z - b.z}, dvx);
-    const Vec3 v{a.vx - b.vx + dvx, a.vy - b.vy, a.vz - b.vz};
-    const double r2 = dot(d, d);
-    const Vec3 xi_old = list.history[k];
-    ContactForce cf;
-    if (!hookean_contact(law, dt, d, r2, v, a.spin(), b.spin(), a.radius, b.radius, a.mass, b.mass, list.history[k],
-                         cf)) {
-      // An opening contact releases its spring energy (lost with the history).
-      dtan += 0.5 * law.kt * dot(xi_old, xi_old);
-      continue;
+  // This step's normal-damping and tangential dissipation, pair by pair.
+  struct Dissipation {
+    const ParticleState& p;
+    const NeighborList& list;
+    const HookeanContact& law;
+    double dt, normal = 0, tangential = 0;
+    // An opening contact releases its spring energy (lost with the history).
+    void open(std::size_t, const Vec3& xi_old) { tangential += 0.5 * law.kt * dot(xi_old, xi_old); }
+    void contact(std::size_t k, std::int32_t i, std::int32_t j, const Vec3& d, double r2, const Vec3& v,
+                 const ContactForce& cf, const Vec3& xi_old) {
+      const Body& a = p.body[i];
+      const Body& b = p.body[j];
+      const Vec3 n = d * (1.0 / std::sqrt(r2));
+      const double vn = dot(v, n);
+      const double meff = a.mass * b.mass / (a.mass + b.mass);
+      normal += law.normal_damping(meff) * vn * vn * dt;
+      const double fn = dot(cf.force, n);
+      const Vec3 ft = cf.force - fn * n;
+      const Vec3 vt = v - vn * n - cross(a.radius * a.spin() + b.radius * b.spin(), n);
+      const Vec3& xi_new = list.history[k];
+      tangential += -dot(ft, vt) * dt - 0.5 * law.kt * (dot(xi_new, xi_new) - dot(xi_old, xi_old));
     }
-    p.force[i] += cf.force;
-    p.force[j] -= cf.force;
-    p.torque[i] += cf.torque_i;
-    p.torque[j] += cf.torque_j;
-    const double dist = std::sqrt(r2);
-    const Vec3 n = d * (1.0 / dist);
-    const double vn = dot(v, n);
-    const double meff = a.mass * b.mass / (a.mass + b.mass);
-    dn += law.normal_damping(meff) * vn * vn * dt;
-    const double fn = dot(cf.force, n);
-    const Vec3 ft = cf.force - fn * n;
-    const Vec3 vt = v - vn * n - cross(a.radius * a.spin() + b.radius * b.spin(), n);
-    const Vec3& xi_new = list.history[k];
-    dtan += -dot(ft, vt) * dt - 0.5 * law.kt * (dot(xi_new, xi_new) - dot(xi_old, xi_old));
-    const double overlap = a.radius + b.radius - dist;
-    const double ratio = overlap / std::min(a.radius, b.radius);
-    if (!(ratio <= stats.max_overlap_ratio)) {
-      stats.max_overlap_ratio = ratio;
-      stats.worst_i = i;
-      stats.worst_j = j;
-      stats.worst_overlap = overlap;
-    }
-    const double dd[3] = {d.x, d.y, d.z}, ff[3] = {cf.force.x, cf.force.y, cf.force.z};
-    for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 3; ++c) stats.virial[3 * r + c] += dd[r] * ff[c];
-    ++stats.contacts;
-  }
+  } dissipation{p, list, law, dt};
+  observed_pair_loop(p, box, list, law, dt, stats, dissipation);
   if (started_) {
-    normal_ += dn;
-    tangential_ += dtan;
+    normal_ += dissipation.normal;
+    tangential_ += dissipation.tangential;
   }
 }
 

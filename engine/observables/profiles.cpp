@@ -6,6 +6,7 @@
 #include <iomanip>
 #include <numbers>
 
+#include "contact/observed_pair_loop.hpp"
 #include "core/error.hpp"
 #include "stats/block_average.hpp"
 #include "stats/gaussian_mixture.hpp"
@@ -14,44 +15,23 @@ namespace grains {
 
 void ParticleStress::contact_forces(ParticleState& p, const LeesEdwardsBox& box, NeighborList& list,
                                     const HookeanContact& law, double dt, ContactStepStats& stats) {
-  stats = ContactStepStats{};
-  std::fill(p.force.begin(), p.force.end(), Vec3{});
-  std::fill(p.torque.begin(), p.torque.end(), Vec3{});
   virial_.assign(p.size(), Tensor3{});
-  for (std::size_t k = 0; k < list.size(); ++k) {
-    const std::int32_t i = list.pair_i[k], j = list.pair_j[k];
-    const Body& a = p.body[i];
-    const Body& b = p.body[j];
-    double dvx;
-    const Vec3 d = box.minimum_image({a.x - b.x, a.y - b.y, a.z - b.z}, dvx);
-    const Vec3 v{a.vx - b.vx + dvx, a.vy - b.vy, a.vz - b.vz};
-    const double r2 = dot(d, d);
-    ContactForce cf;
-    if (!hookean_contact(law, dt, d, r2, v, a.spin(), b.spin(), a.radius, b.radius, a.mass, b.mass, list.history[k],
-                         cf))
-      continue;
-    p.force[i] += cf.force;
-    p.force[j] -= cf.force;
-    p.torque[i] += cf.torque_i;
-    p.torque[j] += cf.torque_j;
-    const double overlap = a.radius + b.radius - std::sqrt(r2);
-    const double ratio = overlap / std::min(a.radius, b.radius);
-    if (!(ratio <= stats.max_overlap_ratio)) {
-      stats.max_overlap_ratio = ratio;
-      stats.worst_i = i;
-      stats.worst_j = j;
-      stats.worst_overlap = overlap;
+  // Each pair's x_ij (x) F_ij, half to i and half to j.
+  struct Split {
+    std::vector<Tensor3>& virial;
+    void open(std::size_t, const Vec3&) {}
+    void contact(std::size_t, std::int32_t i, std::int32_t j, const Vec3& d, double, const Vec3&, const ContactForce& cf,
+                 const Vec3&) {
+      const double dd[3] = {d.x, d.y, d.z}, ff[3] = {cf.force.x, cf.force.y, cf.force.z};
+      for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 3; ++c) {
+          const double w = 0.5 * (dd[r] * ff[c]);
+          virial[i][3 * r + c] += w;
+          virial[j][3 * r + c] += w;
+        }
     }
-    const double dd[3] = {d.x, d.y, d.z}, ff[3] = {cf.force.x, cf.force.y, cf.force.z};
-    for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 3; ++c) {
-        const double w = dd[r] * ff[c];
-        stats.virial[3 * r + c] += w;
-        virial_[i][3 * r + c] += 0.5 * w;
-        virial_[j][3 * r + c] += 0.5 * w;
-      }
-    ++stats.contacts;
-  }
+  } split{virial_};
+  observed_pair_loop(p, box, list, law, dt, stats, split);
 }
 
 const char* profile_axis_name(ProfileAxis a) { return a == ProfileAxis::Y ? "y" : "z"; }
