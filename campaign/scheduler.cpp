@@ -40,16 +40,6 @@ std::string duration_text(double s) {
 
 std::string short_id(const std::string& id) { return id.substr(0, 12); }
 
-std::string point_text(const JobRow& row) {
-  std::string s;
-  if (row.parameters.is_object())
-    for (const auto& [path, v] : row.parameters.items()) {
-      const std::size_t dot = path.rfind('.');
-      s += (s.empty() ? "" : " ") + (dot == std::string::npos ? path : path.substr(dot + 1)) + "=" + v.dump();
-    }
-  return s + (s.empty() ? "" : " ") + "seed=" + std::to_string(row.seed);
-}
-
 void write_atomically(const std::string& path, const std::string& text) {
   const std::string tmp = path + ".tmp";
   {

@@ -7,16 +7,6 @@
 namespace grains::campaign {
 
 namespace {
-std::string point_text(const JobRow& row) {
-  std::string s;
-  if (row.parameters.is_object())
-    for (const auto& [path, v] : row.parameters.items()) {
-      const std::size_t dot = path.rfind('.');
-      s += (s.empty() ? "" : " ") + (dot == std::string::npos ? path : path.substr(dot + 1)) + "=" + v.dump();
-    }
-  return s + (s.empty() ? "" : " ") + "seed=" + std::to_string(row.seed);
-}
-
 std::string indent_lines(const std::string& text, const std::string& indent) {
   std::string out = indent;
   for (char c : text) {

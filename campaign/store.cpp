@@ -68,6 +68,16 @@ constexpr const char* kJobColumns =
 
 }  // namespace
 
+std::string point_text(const JobRow& row) {
+  std::string s;
+  if (row.parameters.is_object())
+    for (const auto& [path, v] : row.parameters.items()) {
+      const std::size_t dot = path.rfind('.');
+      s += (s.empty() ? "" : " ") + (dot == std::string::npos ? path : path.substr(dot + 1)) + "=" + v.dump();
+    }
+  return s + (s.empty() ? "" : " ") + "seed=" + std::to_string(row.seed);
+}
+
 std::string timeseries_column_name(const std::string& header) {
   std::string s;
   for (char c : header) {

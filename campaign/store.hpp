@@ -50,6 +50,8 @@ struct JobRow {
   nlohmann::json parameters;
   std::optional<std::string> error;
 };
+// The job's grid point and seed in one line, e.g. "sigma_yy=0.001 shear_rate=0.01 seed=2".
+std::string point_text(const JobRow& row);
 
 struct ClaimedJob {
   std::string id;
