@@ -24,6 +24,11 @@ Simulation::Simulation(const Scene& scene)
     lp.h_max = scene.lubrication->h_max;
     lp.scheme = scene.lubrication->scheme == "implicit" ? LubricationParams::Scheme::Implicit
                                                         : LubricationParams::Scheme::Explicit;
+    lp.split = scene.lubrication->implicit_solve == "each_half_kick" ? LubricationParams::Split::EachHalfKick
+                                                                      : LubricationParams::Split::OncePerStep;
+    lp.preconditioner = scene.lubrication->preconditioner == "gauss_seidel"
+                            ? LubricationParams::Preconditioner::SymmetricGaussSeidel
+                            : LubricationParams::Preconditioner::BlockJacobi;
     lp.tolerance = scene.lubrication->tolerance;
     lp.stokes_drag = scene.lubrication->stokes_drag;
     lubrication_ = std::make_unique<SqueezeLubrication>(lp);
@@ -122,11 +127,11 @@ void Simulation::unstable(const std::string& cause) const {
   throw InstabilityError(s.str());
 }
 
-void Simulation::lubricate(double h, bool with_stress) {
+void Simulation::lubricate(double h, bool with_stress, double kicked) {
   if (!lubrication_) return;
   switch (lubrication_->params().scheme) {
     case LubricationParams::Scheme::Implicit:
-      lubrication_->implicit_update(particles_, box_, neighbors_, h, with_stress, lub_stats_);
+      lubrication_->implicit_update(particles_, box_, neighbors_, h, with_stress, lub_stats_, kicked);
       break;
     case LubricationParams::Scheme::Explicit:
       return;  // part of compute_forces
@@ -136,14 +141,27 @@ void Simulation::lubricate(double h, bool with_stress) {
 
 void Simulation::step(bool with_stress) {
   const double dt = scene_.run.dt;
-  // Velocity Verlet; wet scenes make each half kick semi-implicit in the lubrication,
-  // (M + dt/2 R) v' = M v + dt/2 F, so the drift moves with the lubricated velocity (exact
-  // for the overdamped balance R v = F).
+  const bool protocol_stress = protocol_->needs_stress_every_step();
+  const bool stress = with_stress || protocol_stress || audit_;
+  // Velocity Verlet. Wet scenes with the implicit scheme put the lubrication on the velocities
+  // by backward Euler, (M + h R) v' = M v + h b, right before the drift, so the drift moves with
+  // the lubricated velocity (exact for the overdamped balance R v = F):
+  //  - once per step (default, a Lie split): after the first half kick, over the whole dt. The
+  //    velocities since the last solve have received both half kicks of F(x_n), so the drift
+  //    velocity solves (M + dt R) v = M v_prev + dt F + dt b, as the per-half-kick form does in
+  //    two halves. The lubrication stress of the step is that of this solve (at x_n).
+  //  - each half kick: after each half kick over dt/2 (twice the work; the stress is that of
+  //    the second solve, at x_{n+1}).
   // Dry scenes do the first half kick in the drift's pass (kick_drift: the same bits, one pass).
+  const bool implicit = lubrication_ && lubrication_->params().scheme == LubricationParams::Scheme::Implicit;
+  const bool once = implicit && lubrication_->params().split == LubricationParams::Split::OncePerStep;
   const bool fused_kick = !lubrication_;
   if (!fused_kick) {
     kick(particles_, 0.5 * dt, threads_);
-    lubricate(0.5 * dt, audit_ != nullptr);
+    if (once)
+      lubricate(dt, stress, dt);
+    else
+      lubricate(0.5 * dt, audit_ != nullptr, 0.5 * dt);
   }
   box_.advance(dt);
   neighbors_.add_strain(box_.shear_rate * dt);
@@ -154,12 +172,10 @@ void Simulation::step(bool with_stress) {
   strain_ += box_.shear_rate * dt;
   if (lubrication_) lubrication_->invalidate_geometry();
   if (!dr.finite) unstable("a position or velocity is no longer finite");
-  const bool protocol_stress = protocol_->needs_stress_every_step();
-  const bool stress = with_stress || protocol_stress || audit_;
   if (neighbors_.needs_rebuild(dr.max_displacement, box_)) neighbors_.build(particles_, box_, threads_);
   compute_forces(stress);
   kick(particles_, 0.5 * dt, threads_);
-  lubricate(0.5 * dt, stress);
+  if (implicit && !once) lubricate(0.5 * dt, stress, 0.5 * dt);
   Tensor3 virial = stats_.virial;
   if (lubrication_)
     for (int c = 0; c < 9; ++c) virial[c] += lub_stats_.virial[c];

@@ -2,8 +2,9 @@
 // One realisation: the parts a scene names, assembled, and the time step that drives them.
 // Step: kick(dt/2), box advance, drift, neighbour rebuild when the skin could be crossed,
 // contact forces (with the stress only when someone asks; explicit lubrication here too),
-// kick(dt/2), the protocol. Wet scenes with the implicit scheme follow each half
-// kick by a half step of lubrication acting on the velocities.
+// kick(dt/2), the protocol. Wet scenes with the implicit scheme follow the first half kick by
+// a backward-Euler step of lubrication on the velocities over dt (or each half kick by one
+// over dt/2: lubrication.implicit_solve).
 #include <memory>
 
 #include "contact/contact_forces.hpp"
@@ -93,6 +94,12 @@ class Simulation {
     return particle_stress_valid_ ? &particle_stress_->virial() : nullptr;
   }
   const LubricationStepStats& last_lubrication_stats() const { return lub_stats_; }
+  // Mean iterations per implicit solve since construction (0: none).
+  double mean_lubrication_iterations() const {
+    return lubrication_ && lubrication_->solves() > 0
+               ? static_cast<double>(lubrication_->total_iterations()) / static_cast<double>(lubrication_->solves())
+               : 0.0;
+  }
   double solid_volume() const { return solid_volume_; }
 
   // Everything the next step depends on, for checkpoints: a restored simulation continues
@@ -103,7 +110,8 @@ class Simulation {
  private:
   void initialise();
   void configure_neighbors();
-  void lubricate(double h, bool with_stress);  // implicit lubrication of the velocities over h
+  // Implicit lubrication of the velocities over h; kicked: time the forces were kicked in since the last solve.
+  void lubricate(double h, bool with_stress, double kicked);
   void compute_forces(bool with_stress);
   [[noreturn]] void unstable(const std::string& cause) const;
 

@@ -1,9 +1,12 @@
 // Lubrication (MODEL.md §4): two spheres pushed together by a constant force follow the
 // analytic squeeze law h(t) = h0 exp(-F t / kappa) (from F = kappa hdot / h, inertia
 // negligible) down to h_min, with both the implicit and the explicit scheme; the implicit
-// one at the dry time step.
+// one at the dry time step, with one solve per half kick or one per step, either
+// preconditioner. On a dense sheared state the implicit solve's tolerance bounds the error of
+// the lubrication stress it returns, and both preconditioners reach the same solution.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -19,10 +22,14 @@ struct SqueezeRun {
   std::vector<double> t, h;
 };
 
-SqueezeRun squeeze(LubricationParams::Scheme scheme, double dt, double force, double eta) {
+SqueezeRun squeeze(LubricationParams::Scheme scheme, double dt, double force, double eta,
+                   LubricationParams::Split split = LubricationParams::Split::EachHalfKick,
+                   LubricationParams::Preconditioner pc = LubricationParams::Preconditioner::BlockJacobi) {
   LubricationParams lp;
   lp.viscosity = eta;
   lp.scheme = scheme;
+  lp.split = split;
+  lp.preconditioner = pc;
   SqueezeLubrication lub(lp);
   ParticleState p;
   LeesEdwardsBox box{40, 40, 40, 0, 0};
@@ -41,17 +48,30 @@ SqueezeRun squeeze(LubricationParams::Scheme scheme, double dt, double force, do
     out.t.push_back(t);
     out.h.push_back(h);
     if (h < 2e-3 || t > 1e4) break;
-    // The engine's step: half kick, half lubrication, drift, half kick, half lubrication.
-    auto half = [&]() {
+    auto kick = [&](double h) {
       for (int i = 0; i < 2; ++i) p.force[i] = Vec3{i == 0 ? force : -force, 0, 0};
       if (scheme == LubricationParams::Scheme::Explicit) lub.add_forces(p, box, list, false, stats);
-      for (int i = 0; i < 2; ++i) p.body[i].vx += 0.5 * dt * p.force[i].x * p.body[i].inv_mass;
-      if (scheme == LubricationParams::Scheme::Implicit) lub.implicit_update(p, box, list, 0.5 * dt, false, stats);
+      for (int i = 0; i < 2; ++i) p.body[i].vx += h * p.force[i].x * p.body[i].inv_mass;
     };
-    half();
-    for (int i = 0; i < 2; ++i) p.body[i].x += dt * p.body[i].vx;
-    lub.invalidate_geometry();
-    half();
+    const bool implicit = scheme == LubricationParams::Scheme::Implicit;
+    if (implicit && split == LubricationParams::Split::OncePerStep) {
+      // The engine's step: the previous step's half kick and this one's (both with the forces
+      // at x_n), one lubrication solve over dt, drift.
+      kick(dt);
+      lub.implicit_update(p, box, list, dt, false, stats, dt);
+      for (int i = 0; i < 2; ++i) p.body[i].x += dt * p.body[i].vx;
+      lub.invalidate_geometry();
+    } else {
+      // Half kick, half lubrication, drift, half kick, half lubrication.
+      auto half = [&]() {
+        kick(0.5 * dt);
+        if (implicit) lub.implicit_update(p, box, list, 0.5 * dt, false, stats, 0.5 * dt);
+      };
+      half();
+      for (int i = 0; i < 2; ++i) p.body[i].x += dt * p.body[i].vx;
+      lub.invalidate_geometry();
+      half();
+    }
     t += dt;
   }
   return out;
@@ -72,6 +92,13 @@ void expect_squeeze_law(const SqueezeRun& r, double force, double eta) {
 TEST(Lubrication, ImplicitSqueezeFollowsTheAnalyticLawAtTheDryTimeStep) {
   // dt = 0.01 is far beyond the explicit limit near contact (2 m_eff h / kappa ~ 2e-3 at h = 2e-3).
   expect_squeeze_law(squeeze(LubricationParams::Scheme::Implicit, 0.01, 0.05, 1.0), 0.05, 1.0);
+}
+
+TEST(Lubrication, ImplicitOncePerStepSqueezeFollowsTheAnalyticLawAtTheDryTimeStep) {
+  for (auto pc : {LubricationParams::Preconditioner::BlockJacobi, LubricationParams::Preconditioner::SymmetricGaussSeidel})
+    expect_squeeze_law(squeeze(LubricationParams::Scheme::Implicit, 0.01, 0.05, 1.0,
+                               LubricationParams::Split::OncePerStep, pc),
+                       0.05, 1.0);
 }
 
 TEST(Lubrication, ExplicitSqueezeFollowsTheAnalyticLawBelowItsLimit) {
@@ -137,4 +164,79 @@ TEST(Lubrication, ViscousScalingSigmaXyProportionalToViscousShearRate) {
   }
   EXPECT_GT(ratio[0], 1.0);  // far above the solvent's own scale
   EXPECT_NEAR(ratio[1] / ratio[0], 1.0, 0.05) << ratio[0] << " " << ratio[1];
+}
+
+namespace {
+// A dense sheared wet state (N = 300, phi = 0.58, eta = 1) after a short run, and one implicit
+// solve over dt on a copy of it with the given settings.
+struct SolveResult {
+  LubricationStepStats stats;
+  std::vector<Body> body;
+};
+
+class DenseWetState : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    Scene s = packed_scene(300, 0.58, 0.01, 11);
+    Scene::Lubrication l;
+    l.viscosity = 1.0;
+    s.lubrication = l;
+    sim_ = new Simulation(s);
+    sim_->prepare();
+    for (int k = 0; k < 1500; ++k) sim_->step(false);
+  }
+  static void TearDownTestSuite() {
+    delete sim_;
+    sim_ = nullptr;
+  }
+  static SolveResult solve(double tolerance, LubricationParams::Preconditioner pc) {
+    LubricationParams lp;
+    lp.viscosity = 1.0;
+    lp.tolerance = tolerance;
+    lp.preconditioner = pc;
+    lp.max_iterations = 10000;
+    SqueezeLubrication lub(lp);
+    ParticleState p = sim_->particles();
+    SolveResult r;
+    const double dt = sim_->scene().run.dt;
+    lub.implicit_update(p, sim_->box(), sim_->neighbors(), dt, true, r.stats, dt);
+    r.body = p.body;
+    return r;
+  }
+  static Simulation* sim_;
+};
+Simulation* DenseWetState::sim_ = nullptr;
+}  // namespace
+
+TEST_F(DenseWetState, ToleranceBoundsTheErrorOfTheLubricationStress) {
+  using PC = LubricationParams::Preconditioner;
+  const SolveResult exact = solve(1e-10, PC::SymmetricGaussSeidel);
+  ASSERT_GT(exact.stats.pairs, 300);
+  ASSERT_LE(exact.stats.residual, 1e-10);
+  // Sigma_xy and Sigma_yy of the lubrication (virial xy and yy) at the default tolerance 1e-2
+  // and at 1e-1 against the converged solve: measured 1e-4 .. 2e-3 at 1e-2 and up to 2% at
+  // 1e-1 (docs/stability.md section 3); the bounds leave room for other states.
+  for (PC pc : {PC::BlockJacobi, PC::SymmetricGaussSeidel}) {
+    for (double tol : {1e-2, 1e-1}) {
+      const SolveResult r = solve(tol, pc);
+      EXPECT_LE(r.stats.residual, tol);
+      const double bound = tol <= 1e-2 ? 1e-2 : 5e-2;
+      EXPECT_NEAR(r.stats.virial[3] / exact.stats.virial[3], 1.0, bound) << "tolerance " << tol;
+      EXPECT_NEAR(r.stats.virial[4] / exact.stats.virial[4], 1.0, bound) << "tolerance " << tol;
+    }
+  }
+}
+
+TEST_F(DenseWetState, BothPreconditionersReachTheSameSolution) {
+  using PC = LubricationParams::Preconditioner;
+  const SolveResult a = solve(1e-10, PC::BlockJacobi), b = solve(1e-10, PC::SymmetricGaussSeidel);
+  EXPECT_GT(a.stats.iterations, b.stats.iterations);  // Gauss-Seidel: fewer, dearer iterations
+  double dmax = 0, vmax = 0;
+  for (std::size_t i = 0; i < a.body.size(); ++i) {
+    dmax = std::max({dmax, std::fabs(a.body[i].vx - b.body[i].vx), std::fabs(a.body[i].vy - b.body[i].vy),
+                     std::fabs(a.body[i].vz - b.body[i].vz)});
+    vmax = std::max({vmax, std::fabs(a.body[i].vy), std::fabs(a.body[i].vz)});
+  }
+  EXPECT_LT(dmax, 1e-6 * vmax);
+  EXPECT_NEAR(a.stats.virial[3] / b.stats.virial[3], 1.0, 1e-6);
 }

@@ -92,6 +92,25 @@ TEST(SceneValidation, UnknownProtocolTypeIsNamed) {
   expect_error(d, {"scene.protocol.type", "one of", "fixed_volume"});
 }
 
+TEST(SceneValidation, LubricationSolverOptionsHaveDefaultsAndNamedRanges) {
+  nlohmann::json d = good();
+  d["lubrication"] = {{"viscosity", 1.0}};
+  const Scene s = load_scene(d);
+  ASSERT_TRUE(s.lubrication.has_value());
+  EXPECT_EQ(s.lubrication->implicit_solve, "once_per_step");
+  EXPECT_EQ(s.lubrication->preconditioner, "block_jacobi");
+  EXPECT_DOUBLE_EQ(s.lubrication->tolerance, 1e-2);
+  nlohmann::json e = d;
+  e["lubrication"]["implicit_solve"] = "twice";
+  expect_error(e, {"scene.lubrication.implicit_solve", "one of", "once_per_step", "each_half_kick"});
+  nlohmann::json f = d;
+  f["lubrication"]["preconditioner"] = "multigrid";
+  expect_error(f, {"scene.lubrication.preconditioner", "one of", "block_jacobi", "gauss_seidel"});
+  nlohmann::json g = d;
+  g["lubrication"]["tolerance"] = 0.5;
+  expect_error(g, {"scene.lubrication.tolerance", "value <= 0.1"});
+}
+
 TEST(SceneValidation, PhysicsChecksNameTheField) {
   nlohmann::json d = good();
   d["particles"]["number_fractions"] = {0.5, 0.6};

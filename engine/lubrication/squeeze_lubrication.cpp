@@ -20,27 +20,40 @@ double SqueezeLubrication::explicit_time_step_limit(const LubricationParams& p, 
 }
 
 void SqueezeLubrication::collect(const ParticleState& p, const LeesEdwardsBox& box, const NeighborList& list) {
-  li_.clear();
-  lj_.clear();
-  n_.clear();
-  d_.clear();
-  c_.clear();
-  shift_.clear();
-  for (std::size_t k = 0; k < list.size(); ++k) {
-    const Body& a = p.body[list.pair_i[k]];
-    const Body& b = p.body[list.pair_j[k]];
-    double dvx;
-    const Vec3 d = box.minimum_image({a.x - b.x, a.y - b.y, a.z - b.z}, dvx);
-    const double dist = norm(d);
+  pairs_.clear();
+  const std::size_t np = list.size();
+  const std::int32_t* __restrict li = list.pair_i.data();
+  const std::int32_t* __restrict lj = list.pair_j.data();
+  const Body* __restrict body = p.body.data();
+  const double jump = box.velocity_jump(), half_ly = 0.5 * box.ly;
+  constexpr double kMagic = 6755399441055744.0;  // 1.5 * 2^52: x + kMagic - kMagic rounds to nearest
+  // A pair is lubricated when h = |d| - r_i - r_j <= h_max; the squared distance rejects the
+  // rest without a square root (with a margin far above round-off, the exact test follows).
+  for (std::size_t k = 0; k < np; ++k) {
+    const Body& a = body[li[k]];
+    const Body& b = body[lj[k]];
+    Vec3 d{a.x - b.x, a.y - b.y, a.z - b.z};
+    double dvx = 0;
+    if (d.y > half_ly) {
+      d.y -= box.ly;
+      d.x -= box.offset;
+      dvx = -jump;
+    } else if (d.y < -half_ly) {
+      d.y += box.ly;
+      d.x += box.offset;
+      dvx = jump;
+    }
+    d.x -= box.lx * ((d.x / box.lx + kMagic) - kMagic);
+    d.z -= box.lz * ((d.z / box.lz + kMagic) - kMagic);
+    const double reach = a.radius + b.radius + p_.h_max;
+    const double r2 = d.x * d.x + d.y * d.y + d.z * d.z;
+    if (r2 > reach * reach * (1.0 + 1e-9)) continue;
+    const double dist = std::sqrt(r2);
     const double h = dist - a.radius - b.radius;
     if (h > p_.h_max) continue;
-    const Vec3 n = d * (1.0 / dist);
-    li_.push_back(list.pair_i[k]);
-    lj_.push_back(list.pair_j[k]);
-    n_.push_back(n);
-    d_.push_back(d);
-    c_.push_back(coefficient(a.radius, b.radius, h));
-    shift_.push_back(n.x * dvx);
+    const double inv = 1.0 / dist;
+    const Vec3 n{d.x * inv, d.y * inv, d.z * inv};
+    pairs_.push_back({li[k], lj[k], n, d, coefficient(a.radius, b.radius, h), n.x * dvx});
   }
 }
 
@@ -49,18 +62,18 @@ void SqueezeLubrication::add_forces(ParticleState& p, const LeesEdwardsBox& box,
   collect(p, box, list);
   geometry_valid_ = false;
   stats = LubricationStepStats{};
-  stats.pairs = static_cast<long>(li_.size());
-  for (std::size_t k = 0; k < li_.size(); ++k) {
-    const Body& a = p.body[li_[k]];
-    const Body& b = p.body[lj_[k]];
-    const Vec3& n = n_[k];
-    const double w = n.x * (a.vx - b.vx) + n.y * (a.vy - b.vy) + n.z * (a.vz - b.vz) + shift_[k];
-    const Vec3 f = (-c_[k] * w) * n;
-    p.force[li_[k]] += f;
-    p.force[lj_[k]] -= f;
-    stats.dissipation += c_[k] * w * w;  // a power here: the caller multiplies by dt
+  stats.pairs = static_cast<long>(pairs_.size());
+  for (const LubricatedPair& e : pairs_) {
+    const Body& a = p.body[e.i];
+    const Body& b = p.body[e.j];
+    const Vec3& n = e.n;
+    const double w = n.x * (a.vx - b.vx) + n.y * (a.vy - b.vy) + n.z * (a.vz - b.vz) + e.shift;
+    const Vec3 f = (-e.c * w) * n;
+    p.force[e.i] += f;
+    p.force[e.j] -= f;
+    stats.dissipation += e.c * w * w;  // a power here: the caller multiplies by dt
     if (with_stress) {
-      const double dd[3] = {d_[k].x, d_[k].y, d_[k].z}, ff[3] = {f.x, f.y, f.z};
+      const double dd[3] = {e.d.x, e.d.y, e.d.z}, ff[3] = {f.x, f.y, f.z};
       for (int r = 0; r < 3; ++r)
         for (int c = 0; c < 3; ++c) stats.virial[3 * r + c] += dd[r] * ff[c];
     }
@@ -74,197 +87,293 @@ void SqueezeLubrication::add_forces(ParticleState& p, const LeesEdwardsBox& box,
   }
 }
 
-void SqueezeLubrication::apply(const Eigen::VectorXd& v, Eigen::VectorXd& out, double dt) const {
-  const std::size_t n = static_cast<std::size_t>(v.size() / 3);
+double SqueezeLubrication::apply(const double* __restrict v, double* __restrict out) const {
+  const std::size_t n = diag_.size();
+  double vav = 0;
   for (std::size_t i = 0; i < n; ++i) {
-    const double m = mass_[3 * i] + dt * drag_[i];
-    out[3 * i] = m * v[3 * i];
-    out[3 * i + 1] = m * v[3 * i + 1];
-    out[3 * i + 2] = m * v[3 * i + 2];
+    const double m = diag_[i];
+    const double a = v[3 * i], b = v[3 * i + 1], c = v[3 * i + 2];
+    out[3 * i] = m * a;
+    out[3 * i + 1] = m * b;
+    out[3 * i + 2] = m * c;
+    vav += m * (a * a + b * b + c * c);
   }
-  for (std::size_t k = 0; k < li_.size(); ++k) {
-    const std::size_t i = 3 * static_cast<std::size_t>(li_[k]), j = 3 * static_cast<std::size_t>(lj_[k]);
-    const Vec3& nn = n_[k];
-    const double w = nn.x * (v[i] - v[j]) + nn.y * (v[i + 1] - v[j + 1]) + nn.z * (v[i + 2] - v[j + 2]);
-    const double s = dt * c_[k] * w;
-    out[i] += s * nn.x;
-    out[i + 1] += s * nn.y;
-    out[i + 2] += s * nn.z;
-    out[j] -= s * nn.x;
-    out[j + 1] -= s * nn.y;
-    out[j + 2] -= s * nn.z;
+  // The pairs come sorted by i (the Verlet list's order): i's share is summed in registers and
+  // stored once per run of equal i.
+  std::size_t cur = 0;
+  double vi[3] = {0, 0, 0}, acc[3] = {0, 0, 0};
+  bool open = false;
+  for (const SolverPair& e : sp_) {
+    const std::size_t i = 3 * static_cast<std::size_t>(e.i), j = 3 * static_cast<std::size_t>(e.j);
+    if (!open || i != cur) {
+      if (open) {
+        out[cur] += acc[0];
+        out[cur + 1] += acc[1];
+        out[cur + 2] += acc[2];
+      }
+      cur = i;
+      open = true;
+      vi[0] = v[i];
+      vi[1] = v[i + 1];
+      vi[2] = v[i + 2];
+      acc[0] = acc[1] = acc[2] = 0;
+    }
+    const double w = e.nx * (vi[0] - v[j]) + e.ny * (vi[1] - v[j + 1]) + e.nz * (vi[2] - v[j + 2]);
+    const double s = e.hc * w;
+    vav += s * w;
+    acc[0] += s * e.nx;
+    acc[1] += s * e.ny;
+    acc[2] += s * e.nz;
+    out[j] -= s * e.nx;
+    out[j + 1] -= s * e.ny;
+    out[j + 2] -= s * e.nz;
+  }
+  if (open) {
+    out[cur] += acc[0];
+    out[cur + 1] += acc[1];
+    out[cur + 2] += acc[2];
+  }
+  return vav;
+}
+
+namespace {
+// y = B x for a symmetric 3x3 block stored as (xx, xy, xz, yy, yz, zz).
+inline void sym_mul(const double* m, const double* x, double* y) {
+  y[0] = m[0] * x[0] + m[1] * x[1] + m[2] * x[2];
+  y[1] = m[1] * x[0] + m[3] * x[1] + m[4] * x[2];
+  y[2] = m[2] * x[0] + m[4] * x[1] + m[5] * x[2];
+}
+}  // namespace
+
+double SqueezeLubrication::precondition(const double* __restrict r, double* __restrict z) const {
+  const std::size_t n = diag_.size();
+  const double* __restrict inv = block_inv_.data();
+  if (p_.preconditioner == LubricationParams::Preconditioner::BlockJacobi) {
+    double rz = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      sym_mul(inv + 6 * i, r + 3 * i, z + 3 * i);
+      rz += r[3 * i] * z[3 * i] + r[3 * i + 1] * z[3 * i + 1] + r[3 * i + 2] * z[3 * i + 2];
+    }
+    return rz;
+  }
+  // Symmetric block Gauss-Seidel, P = (D + L) D^-1 (D + U) with 3x3 particle blocks D and the
+  // rank-one pair blocks A_ij = -h c n n^T: a forward and a backward sweep.
+  auto gather = [&](const std::vector<std::int32_t>& start, const std::vector<SgsEntry>& entries, std::size_t i,
+                    double acc[3]) {
+    for (std::int32_t q = start[i]; q < start[i + 1]; ++q) {
+      const SgsEntry& e = entries[q];
+      const std::size_t o = 3 * static_cast<std::size_t>(e.other);
+      const double w = e.hc * (e.nx * z[o] + e.ny * z[o + 1] + e.nz * z[o + 2]);
+      acc[0] += w * e.nx;
+      acc[1] += w * e.ny;
+      acc[2] += w * e.nz;
+    }
+  };
+  for (std::size_t i = 0; i < n; ++i) {
+    double acc[3] = {r[3 * i], r[3 * i + 1], r[3 * i + 2]};
+    gather(lower_start_, lower_, i, acc);
+    sym_mul(inv + 6 * i, acc, z + 3 * i);
+  }
+  // z holds y = (D+L)^-1 r; the backward sweep solves (D+U) z = D y:
+  // z_i = y_i + D_i^-1 sum over later neighbours o of h c n (n . z_o).
+  double rz = 0;
+  for (std::size_t i = n; i-- > 0;) {
+    double acc[3] = {0, 0, 0}, dz[3];
+    gather(upper_start_, upper_, i, acc);
+    sym_mul(inv + 6 * i, acc, dz);
+    z[3 * i] += dz[0];
+    z[3 * i + 1] += dz[1];
+    z[3 * i + 2] += dz[2];
+    rz += r[3 * i] * z[3 * i] + r[3 * i + 1] * z[3 * i + 1] + r[3 * i + 2] * z[3 * i + 2];
+  }
+  return rz;
+}
+
+void SqueezeLubrication::prepare_solver(const ParticleState& p, double h) {
+  const std::size_t n = p.size(), np = pairs_.size();
+  diag_.resize(n);
+  block_inv_.resize(6 * n);
+  for (auto* v : {&x_, &b_, &r_, &z_, &q_, &s_}) v->resize(3 * n);
+  // Diagonal blocks D_i = (m_i + h drag_i) I + sum over i's pairs of h c n n^T, then inverted.
+  for (std::size_t i = 0; i < n; ++i) {
+    const Body& q = p.body[i];
+    diag_[i] = q.mass + (p_.stokes_drag ? h * 6.0 * std::numbers::pi * p_.viscosity * q.radius : 0.0);
+    double* d = &block_inv_[6 * i];
+    d[0] = d[3] = d[5] = diag_[i];
+    d[1] = d[2] = d[4] = 0;
+  }
+  sp_.resize(np);
+  for (std::size_t k = 0; k < np; ++k) {
+    const Vec3& e = pairs_[k].n;
+    const double hc = h * pairs_[k].c;
+    sp_[k] = {pairs_[k].i, pairs_[k].j, hc, e.x, e.y, e.z};
+    const double add[6] = {hc * e.x * e.x, hc * e.x * e.y, hc * e.x * e.z, hc * e.y * e.y, hc * e.y * e.z, hc * e.z * e.z};
+    double* di = &block_inv_[6 * static_cast<std::size_t>(pairs_[k].i)];
+    double* dj = &block_inv_[6 * static_cast<std::size_t>(pairs_[k].j)];
+    for (int c = 0; c < 6; ++c) {
+      di[c] += add[c];
+      dj[c] += add[c];
+    }
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    double* d = &block_inv_[6 * i];
+    const double a = d[0], b = d[1], c = d[2], e = d[3], f = d[4], g = d[5];
+    // Cofactors of the symmetric positive definite block [[a b c] [b e f] [c f g]].
+    const double c00 = e * g - f * f, c01 = c * f - b * g, c02 = b * f - c * e;
+    const double c11 = a * g - c * c, c12 = b * c - a * f, c22 = a * e - b * b;
+    const double inv_det = 1.0 / (a * c00 + b * c01 + c * c02);
+    d[0] = c00 * inv_det;
+    d[1] = c01 * inv_det;
+    d[2] = c02 * inv_det;
+    d[3] = c11 * inv_det;
+    d[4] = c12 * inv_det;
+    d[5] = c22 * inv_det;
+  }
+  if (p_.preconditioner == LubricationParams::Preconditioner::SymmetricGaussSeidel) {
+    auto build = [&](bool lower, std::vector<std::int32_t>& start, std::vector<SgsEntry>& entries) {
+      start.assign(n + 1, 0);
+      for (std::size_t k = 0; k < np; ++k) {
+        const std::int32_t a = pairs_[k].i, b = pairs_[k].j;
+        ++start[(lower ? std::max(a, b) : std::min(a, b)) + 1];
+      }
+      for (std::size_t i = 0; i < n; ++i) start[i + 1] += start[i];
+      entries.resize(np);
+      fill_.assign(start.begin(), start.end() - 1);
+      for (std::size_t k = 0; k < np; ++k) {
+        const std::int32_t hi = std::max(pairs_[k].i, pairs_[k].j), lo = std::min(pairs_[k].i, pairs_[k].j);
+        const std::int32_t row = lower ? hi : lo;
+        entries[fill_[row]++] = {lower ? lo : hi, sp_[k].hc, sp_[k].nx, sp_[k].ny, sp_[k].nz};
+      }
+    };
+    build(true, lower_start_, lower_);
+    build(false, upper_start_, upper_);
   }
 }
 
 void SqueezeLubrication::implicit_update(ParticleState& p, const LeesEdwardsBox& box, const NeighborList& list,
-                                         double dt, bool with_stress, LubricationStepStats& stats) {
+                                         double h, bool with_stress, LubricationStepStats& stats, double kicked) {
   const std::size_t n = p.size(), dim = 3 * n;
-  // The geometry (pairs in range, kappa/h, the block preconditioner) is shared by the second
-  // half kick of a step and the first of the next, unless something moved in between.
-  if (!geometry_valid_ || dt != geometry_h_ || static_cast<std::size_t>(x_.size()) != dim) {
+  // The geometry (pairs in range, kappa/h, the preconditioner) is shared by consecutive solves
+  // over the same h unless something moved in between (the half kicks of one step's end and
+  // the next one's start).
+  if (!geometry_valid_ || h != geometry_h_ || x_.size() != dim) {
     collect(p, box, list);
-    if (static_cast<std::size_t>(x_.size()) != dim) {
-      mass_.resize(dim);
-      drag_.resize(n);
-      x_.resize(dim);
-      b_.resize(dim);
-      r_.resize(dim);
-      z_.resize(dim);
-      q_.resize(dim);
-      s_.resize(dim);
-      block_inv_.resize(n);
-    }
-    for (std::size_t i = 0; i < n; ++i) {
-      const Body& q = p.body[i];
-      mass_[3 * i] = mass_[3 * i + 1] = mass_[3 * i + 2] = q.mass;
-      drag_[i] = p_.stokes_drag ? 6.0 * std::numbers::pi * p_.viscosity * q.radius : 0.0;
-      block_inv_[i] = Eigen::Matrix3d::Identity() * (q.mass + dt * drag_[i]);
-    }
-    for (std::size_t k = 0; k < li_.size(); ++k) {
-      const Vec3& nn = n_[k];
-      const Eigen::Vector3d e(nn.x, nn.y, nn.z);
-      const Eigen::Matrix3d nnT = dt * c_[k] * e * e.transpose();
-      block_inv_[li_[k]] += nnT;
-      block_inv_[lj_[k]] += nnT;
-    }
-    for (std::size_t i = 0; i < n; ++i) block_inv_[i] = block_inv_[i].inverse().eval();
-    // Pairs by particle, for the symmetric Gauss-Seidel preconditioner: lower_ lists for each
-    // particle the pairs whose other member comes earlier.
-    lower_start_.assign(n + 1, 0);
-    for (std::size_t k = 0; k < li_.size(); ++k) ++lower_start_[std::max(li_[k], lj_[k]) + 1];
-    for (std::size_t i = 0; i < n; ++i) lower_start_[i + 1] += lower_start_[i];
-    lower_pair_.resize(li_.size());
-    {
-      std::vector<std::int32_t>& fill = fill_;
-      fill.assign(lower_start_.begin(), lower_start_.end() - 1);
-      for (std::size_t k = 0; k < li_.size(); ++k) lower_pair_[fill[std::max(li_[k], lj_[k])]++] = static_cast<std::int32_t>(k);
-    }
-    upper_start_.assign(n + 1, 0);
-    for (std::size_t k = 0; k < li_.size(); ++k) ++upper_start_[std::min(li_[k], lj_[k]) + 1];
-    for (std::size_t i = 0; i < n; ++i) upper_start_[i + 1] += upper_start_[i];
-    upper_pair_.resize(li_.size());
-    {
-      std::vector<std::int32_t>& fill = fill_;
-      fill.assign(upper_start_.begin(), upper_start_.end() - 1);
-      for (std::size_t k = 0; k < li_.size(); ++k) upper_pair_[fill[std::min(li_[k], lj_[k])]++] = static_cast<std::int32_t>(k);
-    }
-    sgs_.resize(li_.size());
-    for (std::size_t k = 0; k < li_.size(); ++k) sgs_[k] = {static_cast<std::int32_t>(k), dt * c_[k], n_[k].x, n_[k].y, n_[k].z};
-    block_inv_flat_.resize(9 * n);
-    for (std::size_t i = 0; i < n; ++i)
-      for (int a = 0; a < 3; ++a)
-        for (int b = 0; b < 3; ++b) block_inv_flat_[9 * i + 3 * a + b] = block_inv_[i](a, b);
+    prepare_solver(p, h);
     geometry_valid_ = true;
-    geometry_h_ = dt;
+    geometry_h_ = h;
   }
   stats = LubricationStepStats{};
-  stats.pairs = static_cast<long>(li_.size());
-  // b = M v + dt (drag u_inf - sum_pairs c (n . shift) n), x0 = v.
+  stats.pairs = static_cast<long>(pairs_.size());
+  double* __restrict x = x_.data();
+  double* __restrict b = b_.data();
+  double* __restrict r = r_.data();
+  double* __restrict z = z_.data();
+  double* __restrict q = q_.data();
+  double* __restrict s = s_.data();
+  // b = M v + h (drag u_inf - sum_pairs c (n . shift) n), v the kicked velocities.
   for (std::size_t i = 0; i < n; ++i) {
-    const Body& q = p.body[i];
-    x_[3 * i] = q.vx;
-    x_[3 * i + 1] = q.vy;
-    x_[3 * i + 2] = q.vz;
-    b_[3 * i] = q.mass * q.vx + dt * drag_[i] * box.shear_rate * q.y;
-    b_[3 * i + 1] = q.mass * q.vy;
-    b_[3 * i + 2] = q.mass * q.vz;
+    const Body& u = p.body[i];
+    s[3 * i] = u.vx;
+    s[3 * i + 1] = u.vy;
+    s[3 * i + 2] = u.vz;
+    b[3 * i] = u.mass * u.vx + (diag_[i] - u.mass) * box.shear_rate * u.y;
+    b[3 * i + 1] = u.mass * u.vy;
+    b[3 * i + 2] = u.mass * u.vz;
   }
-  for (std::size_t k = 0; k < li_.size(); ++k) {
-    const std::size_t i = li_[k], j = lj_[k];
-    const Vec3& nn = n_[k];
-    const double s = -dt * c_[k] * shift_[k];
-    b_[3 * i] += s * nn.x;
-    b_[3 * i + 1] += s * nn.y;
-    b_[3 * i + 2] += s * nn.z;
-    b_[3 * j] -= s * nn.x;
-    b_[3 * j + 1] -= s * nn.y;
-    b_[3 * j + 2] -= s * nn.z;
+  for (std::size_t k = 0; k < sp_.size(); ++k) {
+    const SolverPair& e = sp_[k];
+    const std::size_t i = 3 * static_cast<std::size_t>(e.i), j = 3 * static_cast<std::size_t>(e.j);
+    const double t = -e.hc * pairs_[k].shift;
+    b[i] += t * e.nx;
+    b[i + 1] += t * e.ny;
+    b[i + 2] += t * e.nz;
+    b[j] -= t * e.nx;
+    b[j + 1] -= t * e.ny;
+    b[j + 2] -= t * e.nz;
   }
-  // Symmetric block Gauss-Seidel, M = (D + L) D^-1 (D + U) with 3x3 particle blocks D and the
-  // rank-one pair blocks A_ij = -dt c n n^T: a forward and a backward sweep.
-  const double* __restrict inv = block_inv_flat_.data();
-  auto precondition = [&](const Eigen::VectorXd& in, Eigen::VectorXd& out_vec) {
-    double* __restrict out = out_vec.data();
-    const double* __restrict r = in.data();
-    auto sweep_pairs = [&](const std::int32_t* start, const std::int32_t* entries, std::size_t i, double acc[3]) {
-      for (std::int32_t q = start[i]; q < start[i + 1]; ++q) {
-        const SgsEntry& e = sgs_[entries[q]];
-        const std::size_t o = 3 * static_cast<std::size_t>(li_[e.pair] == static_cast<std::int32_t>(i) ? lj_[e.pair] : li_[e.pair]);
-        const double w = e.hc * (e.nx * out[o] + e.ny * out[o + 1] + e.nz * out[o + 2]);
-        acc[0] += w * e.nx;
-        acc[1] += w * e.ny;
-        acc[2] += w * e.nz;
-      }
-    };
+  // The scale of the solve: the residual of the unlubricated velocities, i.e. the lubrication
+  // impulse over h they would receive. Converged when the residual is `tolerance` times that.
+  apply(s, q);
+  double ref2 = 0;
+  for (std::size_t k = 0; k < dim; ++k) {
+    r[k] = b[k] - q[k];
+    ref2 += r[k] * r[k];
+  }
+  const double ref = std::max(std::sqrt(ref2), 1e-300);
+  double res2 = ref2;
+  if (kicked > 0) {
+    // Warm start: the velocities before the kick (the previous solution, in balance with the
+    // forces then) plus the kick's impulse through the diagonal block, D_i^-1 (kicked F_i):
+    // the exact solution for a particle with no lubricated pair, a small correction for one
+    // held by stiff pairs.
     for (std::size_t i = 0; i < n; ++i) {
-      double acc[3] = {r[3 * i], r[3 * i + 1], r[3 * i + 2]};
-      sweep_pairs(lower_start_.data(), lower_pair_.data(), i, acc);
-      const double* m = inv + 9 * i;
-      out[3 * i] = m[0] * acc[0] + m[1] * acc[1] + m[2] * acc[2];
-      out[3 * i + 1] = m[3] * acc[0] + m[4] * acc[1] + m[5] * acc[2];
-      out[3 * i + 2] = m[6] * acc[0] + m[7] * acc[1] + m[8] * acc[2];
+      const Body& u = p.body[i];
+      const Vec3& f = p.force[i];
+      const double imp[3] = {kicked * f.x, kicked * f.y, kicked * f.z};
+      double dv[3];
+      sym_mul(&block_inv_[6 * i], imp, dv);
+      x[3 * i] = u.vx - imp[0] * u.inv_mass + dv[0];
+      x[3 * i + 1] = u.vy - imp[1] * u.inv_mass + dv[1];
+      x[3 * i + 2] = u.vz - imp[2] * u.inv_mass + dv[2];
     }
-    // out holds y = (D+L)^-1 in; the backward sweep solves (D+U) z = D y:
-    // z_i = y_i + D_i^-1 sum over later neighbours o of dt c n (n . z_o).
-    for (std::size_t i = n; i-- > 0;) {
-      double acc[3] = {0, 0, 0};
-      sweep_pairs(upper_start_.data(), upper_pair_.data(), i, acc);
-      const double* m = inv + 9 * i;
-      out[3 * i] += m[0] * acc[0] + m[1] * acc[1] + m[2] * acc[2];
-      out[3 * i + 1] += m[3] * acc[0] + m[4] * acc[1] + m[5] * acc[2];
-      out[3 * i + 2] += m[6] * acc[0] + m[7] * acc[1] + m[8] * acc[2];
+    apply(x, q);
+    res2 = 0;
+    for (std::size_t k = 0; k < dim; ++k) {
+      r[k] = b[k] - q[k];
+      res2 += r[k] * r[k];
     }
-  };
-
-  // Preconditioned conjugate gradients.
-  apply(x_, q_, dt);
-  r_ = b_ - q_;
-  // Converged when the residual has fallen by `tolerance` from its start: the start is the
-  // lubrication force of this half step on the unlubricated velocities (times h), so the
-  // velocity error is a fraction `tolerance` of what lubrication changes in one step.
-  const double bnorm = std::max(r_.norm(), 1e-300);
-  precondition(r_, z_);
-  s_ = z_;
-  double rz = r_.dot(z_);
+  } else {
+    std::copy(s, s + dim, x);
+  }
+  const double goal2 = p_.tolerance * p_.tolerance * ref * ref;
   int it = 0;
-  double res = r_.norm() / bnorm;
-  while (res > p_.tolerance && it < p_.max_iterations) {
-    apply(s_, q_, dt);
-    const double alpha = rz / s_.dot(q_);
-    x_ += alpha * s_;
-    r_ -= alpha * q_;
-    res = r_.norm() / bnorm;
-    ++it;
-    if (res <= p_.tolerance) break;
-    precondition(r_, z_);
-    const double rz_new = r_.dot(z_);
-    s_ = z_ + (rz_new / rz) * s_;
-    rz = rz_new;
+  if (res2 > goal2) {
+    double rz = precondition(r, z);
+    std::copy(z, z + dim, s);
+    while (it < p_.max_iterations) {
+      const double sas = apply(s, q);
+      const double alpha = rz / sas;
+      res2 = 0;
+      for (std::size_t k = 0; k < dim; ++k) {
+        x[k] += alpha * s[k];
+        r[k] -= alpha * q[k];
+        res2 += r[k] * r[k];
+      }
+      ++it;
+      if (res2 <= goal2) break;
+      const double rz_new = precondition(r, z);
+      const double beta = rz_new / rz;
+      for (std::size_t k = 0; k < dim; ++k) s[k] = z[k] + beta * s[k];
+      rz = rz_new;
+    }
   }
   stats.iterations = it;
-  stats.residual = res;
+  stats.residual = std::sqrt(res2) / ref;
+  ++solves_;
+  total_iterations_ += it;
 
   // The lubrication force that acted, for the stress: F_i = -c (n . (v'_i - v'_j + shift)) n.
-  for (std::size_t k = 0; k < li_.size(); ++k) {
-    const std::size_t i = 3 * static_cast<std::size_t>(li_[k]), j = 3 * static_cast<std::size_t>(lj_[k]);
-    const Vec3& nn = n_[k];
-    const double w = nn.x * (x_[i] - x_[j]) + nn.y * (x_[i + 1] - x_[j + 1]) + nn.z * (x_[i + 2] - x_[j + 2]) + shift_[k];
-    stats.dissipation += dt * c_[k] * w * w;
+  for (std::size_t k = 0; k < sp_.size(); ++k) {
+    const SolverPair& e = sp_[k];
+    const LubricatedPair& g = pairs_[k];
+    const std::size_t i = 3 * static_cast<std::size_t>(e.i), j = 3 * static_cast<std::size_t>(e.j);
+    const double w = e.nx * (x[i] - x[j]) + e.ny * (x[i + 1] - x[j + 1]) + e.nz * (x[i + 2] - x[j + 2]) + g.shift;
+    stats.dissipation += e.hc * w * w;
     if (with_stress) {
-      const Vec3 f = (-c_[k] * w) * nn;
-      const double dd[3] = {d_[k].x, d_[k].y, d_[k].z}, ff[3] = {f.x, f.y, f.z};
-      for (int r = 0; r < 3; ++r)
-        for (int c = 0; c < 3; ++c) stats.virial[3 * r + c] += dd[r] * ff[c];
+      const double fm = -g.c * w;
+      const double dd[3] = {g.d.x, g.d.y, g.d.z}, ff[3] = {fm * e.nx, fm * e.ny, fm * e.nz};
+      for (int a = 0; a < 3; ++a)
+        for (int c = 0; c < 3; ++c) stats.virial[3 * a + c] += dd[a] * ff[c];
     }
   }
   for (std::size_t i = 0; i < n; ++i) {
-    Body& q = p.body[i];
+    Body& u = p.body[i];
     // Backward Euler also removes (1/2) m |v' - v|^2: dissipation of the scheme.
-    const double dx = x_[3 * i] - q.vx, dy = x_[3 * i + 1] - q.vy, dz = x_[3 * i + 2] - q.vz;
-    stats.dissipation += 0.5 * q.mass * (dx * dx + dy * dy + dz * dz);
-    q.vx = x_[3 * i];
-    q.vy = x_[3 * i + 1];
-    q.vz = x_[3 * i + 2];
+    const double dx = x[3 * i] - u.vx, dy = x[3 * i + 1] - u.vy, dz = x[3 * i + 2] - u.vz;
+    stats.dissipation += 0.5 * u.mass * (dx * dx + dy * dy + dz * dz);
+    u.vx = x[3 * i];
+    u.vy = x[3 * i + 1];
+    u.vz = x[3 * i + 2];
   }
 }
 

@@ -7,18 +7,21 @@
 //
 // The squeeze term is stiff: its damping rate kappa / (h_min m_eff) is ~10^3 eta / tau_I, so an
 // explicit update needs dt ~ 1e-3 / eta. The implicit scheme treats it by backward Euler on
-// the velocities: (M + dt R) v' = M v + dt b, where R is the (sparse, symmetric positive
+// the velocities: (M + h R) v' = M v + h b, where R is the (sparse, symmetric positive
 // semi-definite) resistance of the pairs in range and b carries the Lees-Edwards velocity
-// jumps; solved matrix-free by conjugate gradients with a symmetric block Gauss-Seidel preconditioner,
-// warm-started from v. It is stable at any dt and reaches the overdamped balance R v = F in
-// one step. The explicit scheme is kept for comparison. (A sequential pairwise scheme —
-// exact two-body updates swept over the pairs, Shardlow's splitting — was tried and dropped:
-// one sweep is far from the joint solution in dense stiff clusters, e.g. a shear stress 360x
-// too small at St = 1e-4, phi = 0.58; see docs/stability.md.)
+// jumps; solved matrix-free by preconditioned conjugate gradients. It is stable at any h and
+// reaches the overdamped balance R v = F in one step. The engine does one such solve per time
+// step, over the whole dt, between the kick and the drift (a Lie split; see simulation.cpp), or
+// one per half kick. The solve starts from the velocities before the last kick (the previous
+// solution, which already balanced the forces) with the kick applied through the diagonal
+// blocks of M + h R; it stops when the residual has fallen by `tolerance` from that of the
+// unlubricated (kicked) velocities, whatever the start. The explicit scheme is kept for
+// comparison. (A sequential pairwise scheme — exact two-body updates swept over the pairs,
+// Shardlow's splitting — was tried and dropped: one sweep is far from the joint solution in
+// dense stiff clusters, e.g. a shear stress 360x too small at St = 1e-4, phi = 0.58; see
+// docs/stability.md.)
 #include <cstdint>
 #include <vector>
-
-#include <Eigen/Dense>
 
 #include "contact/contact_forces.hpp"
 #include "neighbor/neighbor_list.hpp"
@@ -29,11 +32,16 @@ namespace grains {
 
 struct LubricationParams {
   enum class Scheme { Implicit, Explicit };
+  // Implicit scheme: one solve per time step over dt (Lie split), or one per half kick over dt/2.
+  enum class Split { OncePerStep, EachHalfKick };
+  enum class Preconditioner { BlockJacobi, SymmetricGaussSeidel };
   double viscosity = 1.0;  // eta, in units of k tau_I / a^2 (so eta = tau_V / tau_I)
   double h_min = 1e-3;
   double h_max = 0.05;
   Scheme scheme = Scheme::Implicit;
-  double tolerance = 1e-3;  // implicit solve: residual reduction from the warm start
+  Split split = Split::OncePerStep;
+  Preconditioner preconditioner = Preconditioner::BlockJacobi;
+  double tolerance = 1e-2;  // implicit solve: residual, relative to that of the unlubricated velocities
   int max_iterations = 500;
   bool stokes_drag = false;
 };
@@ -58,9 +66,15 @@ class SqueezeLubrication {
   void add_forces(ParticleState& p, const LeesEdwardsBox& box, const NeighborList& list, bool with_stress,
                   LubricationStepStats& stats);
 
-  // Implicit scheme: replaces the velocities by the backward-Euler solution over dt.
-  void implicit_update(ParticleState& p, const LeesEdwardsBox& box, const NeighborList& list, double dt,
-                       bool with_stress, LubricationStepStats& stats);
+  // Implicit scheme: replaces the velocities by the backward-Euler solution over h. kicked: the
+  // time over which p.force was added to the velocities since the previous solve (the velocities
+  // before that kick are the warm start); 0: start from the velocities as they are.
+  void implicit_update(ParticleState& p, const LeesEdwardsBox& box, const NeighborList& list, double h,
+                       bool with_stress, LubricationStepStats& stats, double kicked = 0);
+
+  // Solves and iterations since construction (for the run summary).
+  long solves() const { return solves_; }
+  long total_iterations() const { return total_iterations_; }
 
   // Positions, the neighbour list or the box changed: the cached geometry is stale.
   void invalidate_geometry() { geometry_valid_ = false; }
@@ -70,25 +84,40 @@ class SqueezeLubrication {
 
  private:
   void collect(const ParticleState& p, const LeesEdwardsBox& box, const NeighborList& list);
-  void apply(const Eigen::VectorXd& v, Eigen::VectorXd& out, double dt) const;  // out = (M + dt R) v
+  void prepare_solver(const ParticleState& p, double h);
+  double apply(const double* v, double* out) const;  // out = (M + h R) v; returns v.(M + h R) v
+  double precondition(const double* r, double* z) const;  // z = P^-1 r; returns r.z
 
   LubricationParams p_;
   bool geometry_valid_ = false;
   double geometry_h_ = 0;
-  // Pairs in range this step.
-  std::vector<std::int32_t> li_, lj_;
-  std::vector<Vec3> n_, d_;
-  std::vector<double> c_, shift_;  // kappa/h; n . (Lees-Edwards velocity shift of j's image)
-  // Solver work vectors (kept between steps: no allocation in the step loop).
-  Eigen::VectorXd mass_, drag_, x_, b_, r_, z_, q_, s_;
-  std::vector<Eigen::Matrix3d> block_inv_;
-  std::vector<std::int32_t> lower_start_, lower_pair_, upper_start_, upper_pair_, fill_;
-  struct SgsEntry {
-    std::int32_t pair;
+  long solves_ = 0, total_iterations_ = 0;
+  // Pairs in range this step: unit normal and separation (minimum image), kappa/h, and
+  // n . (the Lees-Edwards velocity shift of j's image).
+  struct LubricatedPair {
+    std::int32_t i, j;
+    Vec3 n, d;
+    double c, shift;
+  };
+  std::vector<LubricatedPair> pairs_;
+  // The system M + h R: per pair h kappa/h_gap and n; per particle its diagonal (m + h drag)
+  // and the inverse of its 3x3 diagonal block (xx, xy, xz, yy, yz, zz).
+  struct SolverPair {
+    std::int32_t i, j;
     double hc, nx, ny, nz;
   };
-  std::vector<SgsEntry> sgs_;
-  std::vector<double> block_inv_flat_;
+  std::vector<SolverPair> sp_;
+  std::vector<double> diag_, block_inv_;
+  // Work vectors (kept between steps: no allocation in the step loop).
+  std::vector<double> x_, b_, r_, z_, q_, s_;
+  // Symmetric Gauss-Seidel: for each particle the pairs whose other member comes earlier
+  // (lower) or later (upper), with that member's index.
+  struct SgsEntry {
+    std::int32_t other;
+    double hc, nx, ny, nz;
+  };
+  std::vector<std::int32_t> lower_start_, upper_start_, fill_;
+  std::vector<SgsEntry> lower_, upper_;
 };
 
 }  // namespace grains

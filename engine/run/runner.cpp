@@ -234,7 +234,8 @@ nlohmann::json Runner::summary() const {
   if (sim_.wet())
     out["lubrication"] = {{"scheme", scene_.lubrication->scheme},
                           {"pairs_last_step", sim_.last_lubrication_stats().pairs},
-                          {"solver_iterations_last_step", sim_.last_lubrication_stats().iterations}};
+                          {"solver_iterations_last_step", sim_.last_lubrication_stats().iterations},
+                          {"solver_iterations_mean", sim_.mean_lubrication_iterations()}};
   out["outcome"] = outcome_name(outcome_);
   out["warnings"] = scene_warnings(scene_);
   double max_overlap = 0;

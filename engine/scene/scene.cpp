@@ -238,6 +238,8 @@ Scene load_scene(const nlohmann::json& input) {
     l.h_min = jl["h_min"].get<double>();
     l.h_max = jl["h_max"].get<double>();
     l.scheme = jl["scheme"].get<std::string>();
+    l.implicit_solve = jl["implicit_solve"].get<std::string>();
+    l.preconditioner = jl["preconditioner"].get<std::string>();
     l.tolerance = jl["tolerance"].get<double>();
     l.stokes_drag = jl["stokes_drag"].get<bool>();
     check(l.h_min < l.h_max, "scene.lubrication.h_min",

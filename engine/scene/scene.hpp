@@ -59,7 +59,9 @@ struct Scene {
   struct Lubrication {
     double viscosity = 1.0, h_min = 1e-3, h_max = 0.05;
     std::string scheme = "implicit";  // implicit | explicit
-    double tolerance = 1e-3;
+    std::string implicit_solve = "once_per_step";  // once_per_step | each_half_kick
+    std::string preconditioner = "block_jacobi";   // block_jacobi | gauss_seidel
+    double tolerance = 1e-2;
     bool stokes_drag = false;
   };
   std::optional<Lubrication> lubrication;  // absent: dry
