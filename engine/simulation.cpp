@@ -215,6 +215,12 @@ void Simulation::save_state(BinaryWriter& w) const {
   w.put(lub_stats_);
   w.put(audit_ ? audit_->totals() : EnergyAudit::Totals{});
   w.put_string(protocol_->state().dump());
+  if (lubrication_) {
+    // Only a warm start made for the current particle order is carried over.
+    const bool current = lubrication_->warm_start_generation() == neighbors_.generation();
+    w.put(current);
+    w.put_vector(lubrication_->warm_start_state());
+  }
 }
 
 void Simulation::load_state(BinaryReader& r) {
@@ -247,6 +253,12 @@ void Simulation::load_state(BinaryReader& r) {
   const auto totals = r.get<EnergyAudit::Totals>();
   if (audit_) audit_->restore(totals);
   protocol_->restore(nlohmann::json::parse(r.get_string()));
+  if (lubrication_) {
+    const bool current = r.get<bool>();
+    std::vector<double> dv;
+    r.get_vector(dv);
+    lubrication_->restore_warm_start(std::move(dv), current ? neighbors_.generation() : 0);
+  }
 }
 
 Sample Simulation::sample() {

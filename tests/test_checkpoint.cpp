@@ -62,6 +62,15 @@ TEST(Checkpoint, RestartIsBitForBitForEveryProtocol) {
   check_restart_is_bit_exact(shear_stress_scene(300, 0.58, 2e-4, 1e-2, 0.05), 1500);
 }
 
+TEST(Checkpoint, RestartIsBitForBitForAWetScene) {
+  // The implicit lubrication's warm start remembers the previous solve: it is checkpointed too.
+  Scene s = packed_scene(300, 0.58, 1e-2);
+  Scene::Lubrication l;
+  l.viscosity = 1.0;
+  s.lubrication = l;
+  check_restart_is_bit_exact(s, 1000);
+}
+
 TEST(Checkpoint, InterruptedRunResumesToTheSameSummary) {
   const std::string dir = ::testing::TempDir() + "/grains_ckpt_runner";
   std::filesystem::remove_all(dir);

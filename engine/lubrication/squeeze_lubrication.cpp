@@ -301,17 +301,25 @@ void SqueezeLubrication::implicit_update(ParticleState& p, const LeesEdwardsBox&
   }
   const double ref = std::max(std::sqrt(ref2), 1e-300);
   double res2 = ref2;
+  // Warm start, from the velocities before the kick (the previous solution, in balance with
+  // the forces then), u = v - kicked F / m: plus the velocity change of the previous solve
+  // (linear extrapolation: it carries the inertial part of the balance) when there is one for
+  // the same particle order; else plus the kick's impulse through the diagonal block,
+  // D_i^-1 (kicked F_i) (exact for a particle with no lubricated pair).
+  const bool extrapolate = kicked > 0 && last_dv_.size() == dim && last_generation_ == list.generation();
   if (kicked > 0) {
-    // Warm start: the velocities before the kick (the previous solution, in balance with the
-    // forces then) plus the kick's impulse through the diagonal block, D_i^-1 (kicked F_i):
-    // the exact solution for a particle with no lubricated pair, a small correction for one
-    // held by stiff pairs.
     for (std::size_t i = 0; i < n; ++i) {
       const Body& u = p.body[i];
       const Vec3& f = p.force[i];
       const double imp[3] = {kicked * f.x, kicked * f.y, kicked * f.z};
       double dv[3];
-      sym_mul(&block_inv_[6 * i], imp, dv);
+      if (extrapolate) {
+        dv[0] = last_dv_[3 * i];
+        dv[1] = last_dv_[3 * i + 1];
+        dv[2] = last_dv_[3 * i + 2];
+      } else {
+        sym_mul(&block_inv_[6 * i], imp, dv);
+      }
       x[3 * i] = u.vx - imp[0] * u.inv_mass + dv[0];
       x[3 * i + 1] = u.vy - imp[1] * u.inv_mass + dv[1];
       x[3 * i + 2] = u.vz - imp[2] * u.inv_mass + dv[2];
@@ -364,6 +372,18 @@ void SqueezeLubrication::implicit_update(ParticleState& p, const LeesEdwardsBox&
       const double dd[3] = {g.d.x, g.d.y, g.d.z}, ff[3] = {fm * e.nx, fm * e.ny, fm * e.nz};
       for (int a = 0; a < 3; ++a)
         for (int c = 0; c < 3; ++c) stats.virial[3 * a + c] += dd[a] * ff[c];
+    }
+  }
+  if (kicked > 0) {
+    // This solve's velocity change since the pre-kick velocities: the next warm start.
+    last_dv_.resize(dim);
+    last_generation_ = list.generation();
+    for (std::size_t i = 0; i < n; ++i) {
+      const Body& u = p.body[i];
+      const Vec3& f = p.force[i];
+      last_dv_[3 * i] = x[3 * i] - (u.vx - kicked * f.x * u.inv_mass);
+      last_dv_[3 * i + 1] = x[3 * i + 1] - (u.vy - kicked * f.y * u.inv_mass);
+      last_dv_[3 * i + 2] = x[3 * i + 2] - (u.vz - kicked * f.z * u.inv_mass);
     }
   }
   for (std::size_t i = 0; i < n; ++i) {

@@ -13,14 +13,15 @@
 // reaches the overdamped balance R v = F in one step. The engine does one such solve per time
 // step, over the whole dt, between the kick and the drift (a Lie split; see simulation.cpp), or
 // one per half kick. The solve starts from the velocities before the last kick (the previous
-// solution, which already balanced the forces) with the kick applied through the diagonal
-// blocks of M + h R; it stops when the residual has fallen by `tolerance` from that of the
-// unlubricated (kicked) velocities, whatever the start. The explicit scheme is kept for
+// solution, which already balanced the forces) plus the previous solve's velocity change
+// (linear extrapolation); it stops when the residual is `tolerance` times that of the
+// unlubricated (kicked) velocities, whatever the start, so the start changes the cost only. The explicit scheme is kept for
 // comparison. (A sequential pairwise scheme — exact two-body updates swept over the pairs,
 // Shardlow's splitting — was tried and dropped: one sweep is far from the joint solution in
 // dense stiff clusters, e.g. a shear stress 360x too small at St = 1e-4, phi = 0.58; see
 // docs/stability.md.)
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include "contact/contact_forces.hpp"
@@ -72,6 +73,14 @@ class SqueezeLubrication {
   void implicit_update(ParticleState& p, const LeesEdwardsBox& box, const NeighborList& list, double h,
                        bool with_stress, LubricationStepStats& stats, double kicked = 0);
 
+  // The warm start's memory, for checkpoints (a restored run continues bit for bit).
+  const std::vector<double>& warm_start_state() const { return last_dv_; }
+  std::uint64_t warm_start_generation() const { return last_generation_; }
+  void restore_warm_start(std::vector<double> dv, std::uint64_t list_generation) {
+    last_dv_ = std::move(dv);
+    last_generation_ = list_generation;
+  }
+
   // Solves and iterations since construction (for the run summary).
   long solves() const { return solves_; }
   long total_iterations() const { return total_iterations_; }
@@ -92,6 +101,10 @@ class SqueezeLubrication {
   bool geometry_valid_ = false;
   double geometry_h_ = 0;
   long solves_ = 0, total_iterations_ = 0;
+  // The previous solve's velocity change (the warm start's extrapolation), valid for the
+  // particle order of the neighbour list generation it was made in.
+  std::vector<double> last_dv_;
+  std::uint64_t last_generation_ = 0;
   // Pairs in range this step: unit normal and separation (minimum image), kappa/h, and
   // n . (the Lees-Edwards velocity shift of j's image).
   struct LubricatedPair {
