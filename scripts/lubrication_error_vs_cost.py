@@ -5,8 +5,18 @@ dt and below, and the explicit scheme below its stability limit; wet scenes at p
 0.58 (fixed volume) and one fixed-Sigma_yy scene (mu(J), phi(J)). Prints a Markdown table and
 writes results/lubrication/error_vs_cost.csv.
 
-usage: scripts/lubrication_error_vs_cost.py [--grains build/app/grains] [--quick]"""
-import argparse, copy, csv, json, os, subprocess, sys
+The implicit rows use the scene defaults (one solve per step, block-Jacobi conjugate gradients,
+tolerance 1e-2) unless a row names its own solver settings (label "previous": one Gauss-Seidel
+preconditioned solve per half kick at tolerance 1e-3, the defaults before issue 7's cost work).
+--implicit-only reruns the implicit rows and keeps the explicit rows of the existing CSV (the
+explicit scheme's code did not change).
+
+--scaling: wet/dry cost at N = 500, 2000, 8000 (phi = 0.58, gdot_d = 0.01, eta = 1), dry and wet
+runs back to back, median steps/s of --repeats runs each; run it pinned: taskset -c 0.
+
+usage: scripts/lubrication_error_vs_cost.py [--grains build/app/grains] [--quick] [--implicit-only]
+       taskset -c 0 scripts/lubrication_error_vs_cost.py --scaling [--repeats 3]"""
+import argparse, copy, csv, json, os, statistics, subprocess, sys
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -18,49 +28,87 @@ BASE = {
     "run": {"dt": 0.01, "transient_strain": 0.3, "measure_strain": 1.5, "sample_every_strain": 0.005},
 }
 
+# The solver settings that were the defaults before the cost work of issue 7.
+PREVIOUS = {"implicit_solve": "each_half_kick", "preconditioner": "gauss_seidel", "tolerance": 1e-3}
+IMPLICIT = [("implicit", 0.01), ("implicit previous", 0.01), ("implicit", 0.005), ("implicit", 0.0025),
+            ("implicit", 0.00125)]
+
 CASES = [  # (label, protocol, viscosity, schemes)
     ("phi 0.55 eta 1", {"type": "fixed_volume", "phi": 0.55, "shear_rate": 0.01}, 1.0,
-     [("implicit", 0.01), ("implicit", 0.005), ("implicit", 0.0025), ("implicit", 0.00125),
-      ("explicit", 2e-4), ("explicit", 1e-4)]),
+     IMPLICIT + [("explicit", 2e-4), ("explicit", 1e-4)]),
     ("phi 0.58 eta 1", {"type": "fixed_volume", "phi": 0.58, "shear_rate": 0.01}, 1.0,
-     [("implicit", 0.01), ("implicit", 0.005), ("implicit", 0.0025), ("implicit", 0.00125),
-      ("explicit", 2e-4), ("explicit", 1e-4)]),
+     IMPLICIT + [("explicit", 2e-4), ("explicit", 1e-4)]),
     ("phi 0.55 eta 10", {"type": "fixed_volume", "phi": 0.55, "shear_rate": 0.01}, 10.0,
-     [("implicit", 0.01), ("implicit", 0.005), ("implicit", 0.0025), ("implicit", 0.00125),
-      ("explicit", 2e-5)]),
+     IMPLICIT + [("explicit", 2e-5)]),
     ("Syy 0.05 eta 1", {"type": "fixed_normal_stress", "sigma_yy": 0.05, "shear_rate": 0.01, "gain": 0.5,
                         "startup_gain": 0.5, "start_phi": 0.55}, 1.0,
-     [("implicit", 0.01), ("implicit", 0.005), ("implicit", 0.0025), ("explicit", 2e-4)]),
+     IMPLICIT[:4] + [("explicit", 2e-4)]),
 ]
 
 
-def scaling(grains, work):
+def lubrication_block(scheme, eta):
+    """The scene's lubrication object for a row's scheme label."""
+    block = {'viscosity': eta, 'scheme': scheme.split()[0]}
+    if scheme.endswith('previous'):
+        block.update(PREVIOUS)
+    return block
+
+
+def run_steps_per_second(grains, d, scene):
+    os.makedirs(d, exist_ok=True)
+    with open(os.path.join(d, 'scene.in.json'), 'w') as f:
+        json.dump(scene, f)
+    subprocess.run([grains, 'run', os.path.join(d, 'scene.in.json'), '--out', os.path.join(d, 'out'), '-q',
+                    '--threads', '1'], capture_output=True, check=True)
+    with open(os.path.join(d, 'out', 'summary.json')) as f:
+        return json.load(f)
+
+
+def scaling(grains, work, repeats):
     """Cost of the implicit lubricated scene relative to the dry one at equal N, and its growth
-    with N: steps/s of the stepping alone (preparation excluded) over a short window."""
-    print('\n| N | dry steps/s | wet (eta = 1, implicit, dt = 0.01) steps/s | wet / dry cost | wet ns per particle-step | CG it. |')
-    print('|---|---|---|---|---|---|')
+    with N: steps/s of the stepping alone (preparation excluded) over a short window; dry, wet
+    (scene defaults) and wet with the previous solver settings run back to back, repeated,
+    medians. The ratio of each repeat is taken within the repeat (same machine load)."""
+    print('load average at start: %s' % (' '.join('%.2f' % x for x in os.getloadavg())))
+    print('\n| N | dry steps/s | wet steps/s | wet / dry | wet ns per particle-step | CG it. per solve | '
+          'previous wet steps/s | previous wet / dry | previous CG it. per half step |')
+    print('|---|---|---|---|---|---|---|---|---|')
+    rows = []
     for n in (500, 2000, 8000):
-        res = {}
-        for wet in (False, True):
-            s = copy.deepcopy(BASE)
-            s['particles']['count'] = n
-            s['protocol'] = {"type": "fixed_volume", "phi": 0.58, "shear_rate": 0.01}
-            s['run'].update({"transient_strain": 0.05, "measure_strain": 0.1, "sample_every_strain": 0.01})
-            if wet:
-                s['lubrication'] = {'viscosity': 1.0}
-            else:
-                del s['lubrication']
-            d = os.path.join(work, 'scaling_%d_%s' % (n, 'wet' if wet else 'dry'))
-            os.makedirs(d, exist_ok=True)
-            with open(os.path.join(d, 'scene.in.json'), 'w') as f:
-                json.dump(s, f)
-            subprocess.run([grains, 'run', os.path.join(d, 'scene.in.json'), '--out', os.path.join(d, 'out'), '-q',
-                            '--threads', '1'], capture_output=True, check=True)
-            with open(os.path.join(d, 'out', 'summary.json')) as f:
-                res[wet] = json.load(f)
-        dry, wet = res[False]['steps_per_second'], res[True]['steps_per_second']
-        print('| %d | %.0f | %.0f | %.2f | %.0f | %s |' % (n, dry, wet, dry / wet, 1e9 / (wet * n),
-                                                        res[True]['lubrication']['solver_iterations_last_step']))
+        dry, wet, prev, r_wet, r_prev, it_wet, it_prev = [], [], [], [], [], [], []
+        for rep in range(repeats):
+            res = {}
+            for kind in ('dry', 'wet', 'previous'):
+                s = copy.deepcopy(BASE)
+                s['particles']['count'] = n
+                s['protocol'] = {"type": "fixed_volume", "phi": 0.58, "shear_rate": 0.01}
+                s['run'].update({"transient_strain": 0.05, "measure_strain": 0.1, "sample_every_strain": 0.01})
+                if kind == 'dry':
+                    del s['lubrication']
+                else:
+                    s['lubrication'] = lubrication_block('implicit' if kind == 'wet' else 'implicit previous', 1.0)
+                res[kind] = run_steps_per_second(grains, os.path.join(work, 'scaling_%d_%s' % (n, kind)), s)
+            dry.append(res['dry']['steps_per_second'])
+            wet.append(res['wet']['steps_per_second'])
+            prev.append(res['previous']['steps_per_second'])
+            r_wet.append(dry[-1] / wet[-1])
+            r_prev.append(dry[-1] / prev[-1])
+            it_wet.append(res['wet']['lubrication']['solver_iterations_mean'])
+            it_prev.append(res['previous']['lubrication']['solver_iterations_mean'])
+        med = statistics.median
+        row = {'N': n, 'dry': med(dry), 'wet': med(wet), 'ratio': med(r_wet), 'ns': 1e9 / (med(wet) * n),
+               'it': med(it_wet), 'prev': med(prev), 'ratio_prev': med(r_prev), 'it_prev': med(it_prev)}
+        rows.append(row)
+        print('| %d | %.0f | %.0f | %.2f | %.0f | %.1f | %.0f | %.2f | %.1f |' % (
+            n, row['dry'], row['wet'], row['ratio'], row['ns'], row['it'], row['prev'], row['ratio_prev'],
+            row['it_prev']), flush=True)
+    print('load average at end: %s' % (' '.join('%.2f' % x for x in os.getloadavg())))
+    os.makedirs(os.path.join(ROOT, 'results', 'lubrication'), exist_ok=True)
+    with open(os.path.join(ROOT, 'results', 'lubrication', 'cost_vs_dry.csv'), 'w', newline='') as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0].keys()))
+        w.writeheader()
+        for r in rows:
+            w.writerow(r)
 
 
 def main():
@@ -69,22 +117,38 @@ def main():
     ap.add_argument('--work', default='/tmp/grains_lubrication_cost')
     ap.add_argument('--quick', action='store_true', help='shorter windows')
     ap.add_argument('--scaling', action='store_true', help='only the cost against the dry scene and against N')
+    ap.add_argument('--repeats', type=int, default=3, help='--scaling: runs of each kind (medians)')
+    ap.add_argument('--implicit-only', action='store_true',
+                    help='rerun the implicit rows only, keep the explicit rows of the existing CSV')
     a = ap.parse_args()
     if a.scaling:
-        scaling(a.grains, a.work)
+        scaling(a.grains, a.work, a.repeats)
         return
+    csv_path = os.path.join(ROOT, 'results', 'lubrication', 'error_vs_cost.csv')
+    kept = {}
+    if a.implicit_only:
+        with open(csv_path) as f:
+            for r in csv.DictReader(f):
+                if r['scheme'] == 'explicit':
+                    kept[(r['case'], float(r['dt']))] = {k: (v if k in ('case', 'scheme', 'outcome') else
+                                                            float(v) if v not in ('', None) else v)
+                                                         for k, v in r.items()}
     rows = []
     for label, proto, eta, schemes in CASES:
         for scheme, dt in schemes:
+            if a.implicit_only and scheme == 'explicit':
+                if (label, dt) in kept:
+                    rows.append(kept[(label, dt)])
+                continue
             s = copy.deepcopy(BASE)
             s['protocol'] = proto
-            s['lubrication'] = {'viscosity': eta, 'scheme': scheme}
+            s['lubrication'] = lubrication_block(scheme, eta)
             s['run']['dt'] = dt
             if a.quick:
                 s['run']['transient_strain'], s['run']['measure_strain'] = 0.1, 0.3
             if dt < 1e-4:  # the explicit reference at high viscosity: a shorter window
                 s['run']['transient_strain'], s['run']['measure_strain'] = 0.1, 0.3
-            name = '%s_%s_%g' % (label.replace(' ', '_'), scheme, dt)
+            name = '%s_%s_%g' % (label.replace(' ', '_'), scheme.replace(' ', '_'), dt)
             d = os.path.join(a.work, name)
             os.makedirs(d, exist_ok=True)
             with open(os.path.join(d, 'scene.in.json'), 'w') as f:
@@ -104,13 +168,14 @@ def main():
                    'mu': m['mu']['mean'], 'mu_err': m['mu']['stderr'],
                    'J': m['viscous_number']['mean'], 'St': m['stokes_number']['mean'],
                    'cpu_seconds': m['cpu_seconds'], 'steps_per_second': m['steps_per_second'],
-                   'cg_iterations': m['lubrication']['solver_iterations_last_step']}
+                   'cg_iterations': m['lubrication'].get('solver_iterations_mean',
+                                                          m['lubrication']['solver_iterations_last_step'])}
             rows.append(row)
             print(name, json.dumps(row), file=sys.stderr)
     os.makedirs(os.path.join(ROOT, 'results', 'lubrication'), exist_ok=True)
     keys = ['case', 'scheme', 'dt', 'outcome', 'sigma_xy', 'sigma_xy_err', 'sigma_yy', 'sigma_yy_err', 'phi',
             'phi_err', 'mu', 'mu_err', 'J', 'St', 'cpu_seconds', 'steps_per_second', 'cg_iterations']
-    with open(os.path.join(ROOT, 'results', 'lubrication', 'error_vs_cost.csv'), 'w', newline='') as f:
+    with open(csv_path, 'w', newline='') as f:
         w = csv.DictWriter(f, fieldnames=keys)
         w.writeheader()
         for r in rows:
@@ -121,9 +186,9 @@ def main():
         if 'sigma_xy' not in r:
             print('| %s | %s | %g | %s | | | | | |' % (r['case'], r['scheme'], r['dt'], r['outcome']))
             continue
-        print('| %s | %s | %g | %.4g +- %.2g | %.4g +- %.2g | %.4f +- %.4f | %.1f | %.0f | %s |' % (
+        print('| %s | %s | %g | %.4g +- %.2g | %.4g +- %.2g | %.4f +- %.4f | %.1f | %.0f | %.3g |' % (
             r['case'], r['scheme'], r['dt'], r['sigma_xy'], r['sigma_xy_err'], r['sigma_yy'], r['sigma_yy_err'],
-            r['phi'], r['phi_err'], r['cpu_seconds'], r['steps_per_second'], r['cg_iterations']))
+            r['phi'], r['phi_err'], r['cpu_seconds'], r['steps_per_second'], float(r['cg_iterations'])))
 
 
 if __name__ == '__main__':
