@@ -19,6 +19,48 @@ double SqueezeLubrication::explicit_time_step_limit(const LubricationParams& p, 
   return 2.0 * meff / c;  // explicit damping m dw/dt = -c w is stable for dt < 2 m / c
 }
 
+namespace {
+// Sums in four interleaved partial sums: a single running sum is one dependency chain the
+// compiler must keep in order (no vectorisation, one add per latency); four are not.
+constexpr std::size_t kLanes = 4;
+inline double lanes_total(const double* a) { return (a[0] + a[1]) + (a[2] + a[3]); }
+
+// x += alpha s, r -= alpha q; returns |r|^2.
+double axpy_pair_norm2(double alpha, const double* __restrict s, const double* __restrict q, double* __restrict x,
+                       double* __restrict r, std::size_t dim) {
+  double acc[kLanes] = {0, 0, 0, 0};
+  std::size_t k = 0;
+  for (; k + kLanes <= dim; k += kLanes)
+    for (std::size_t l = 0; l < kLanes; ++l) {
+      x[k + l] += alpha * s[k + l];
+      r[k + l] -= alpha * q[k + l];
+      acc[l] += r[k + l] * r[k + l];
+    }
+  for (; k < dim; ++k) {
+    x[k] += alpha * s[k];
+    r[k] -= alpha * q[k];
+    acc[0] += r[k] * r[k];
+  }
+  return lanes_total(acc);
+}
+
+double norm2(const double* __restrict r, std::size_t dim) {
+  double acc[kLanes] = {0, 0, 0, 0};
+  std::size_t k = 0;
+  for (; k + kLanes <= dim; k += kLanes)
+    for (std::size_t l = 0; l < kLanes; ++l) acc[l] += r[k + l] * r[k + l];
+  for (; k < dim; ++k) acc[0] += r[k] * r[k];
+  return lanes_total(acc);
+}
+
+// y = B x for a symmetric 3x3 block stored as (xx, xy, xz, yy, yz, zz).
+inline void sym_mul(const double* m, const double* x, double* y) {
+  y[0] = m[0] * x[0] + m[1] * x[1] + m[2] * x[2];
+  y[1] = m[1] * x[0] + m[3] * x[1] + m[4] * x[2];
+  y[2] = m[2] * x[0] + m[4] * x[1] + m[5] * x[2];
+}
+}  // namespace
+
 void SqueezeLubrication::collect(const ParticleState& p, const LeesEdwardsBox& box, const NeighborList& list) {
   pairs_.clear();
   const std::size_t np = list.size();
@@ -136,14 +178,6 @@ double SqueezeLubrication::apply(const double* __restrict v, double* __restrict 
   return vav;
 }
 
-namespace {
-// y = B x for a symmetric 3x3 block stored as (xx, xy, xz, yy, yz, zz).
-inline void sym_mul(const double* m, const double* x, double* y) {
-  y[0] = m[0] * x[0] + m[1] * x[1] + m[2] * x[2];
-  y[1] = m[1] * x[0] + m[3] * x[1] + m[4] * x[2];
-  y[2] = m[2] * x[0] + m[4] * x[1] + m[5] * x[2];
-}
-}  // namespace
 
 double SqueezeLubrication::precondition(const double* __restrict r, double* __restrict z) const {
   const std::size_t n = diag_.size();
@@ -193,7 +227,7 @@ void SqueezeLubrication::prepare_solver(const ParticleState& p, double h) {
   const std::size_t n = p.size(), np = pairs_.size();
   diag_.resize(n);
   block_inv_.resize(6 * n);
-  for (auto* v : {&x_, &b_, &r_, &z_, &q_, &s_}) v->resize(3 * n);
+  for (auto* v : {&x_, &r_, &z_, &q_, &s_}) v->resize(3 * n);
   // Diagonal blocks D_i = (m_i + h drag_i) I + sum over i's pairs of h c n n^T, then inverted.
   for (std::size_t i = 0; i < n; ++i) {
     const Body& q = p.body[i];
@@ -265,47 +299,46 @@ void SqueezeLubrication::implicit_update(ParticleState& p, const LeesEdwardsBox&
   stats = LubricationStepStats{};
   stats.pairs = static_cast<long>(pairs_.size());
   double* __restrict x = x_.data();
-  double* __restrict b = b_.data();
   double* __restrict r = r_.data();
   double* __restrict z = z_.data();
   double* __restrict q = q_.data();
   double* __restrict s = s_.data();
-  // b = M v + h (drag u_inf - sum_pairs c (n . shift) n), v the kicked velocities.
+  // The system (M + h R) v' = M v + h (drag u_inf - sum_pairs c (n . shift) n), v the kicked
+  // velocities. Its residual at v' = v is the lubrication (and drag) impulse over h that the
+  // unlubricated velocities would receive: the scale of the solve, which has converged when
+  // the residual is `tolerance` times that, whatever the warm start.
+  double ref2 = 0;
   for (std::size_t i = 0; i < n; ++i) {
     const Body& u = p.body[i];
     s[3 * i] = u.vx;
     s[3 * i + 1] = u.vy;
     s[3 * i + 2] = u.vz;
-    b[3 * i] = u.mass * u.vx + (diag_[i] - u.mass) * box.shear_rate * u.y;
-    b[3 * i + 1] = u.mass * u.vy;
-    b[3 * i + 2] = u.mass * u.vz;
+    const double drag = diag_[i] - u.mass;
+    r[3 * i] = -drag * (u.vx - box.shear_rate * u.y);
+    r[3 * i + 1] = -drag * u.vy;
+    r[3 * i + 2] = -drag * u.vz;
   }
   for (std::size_t k = 0; k < sp_.size(); ++k) {
     const SolverPair& e = sp_[k];
     const std::size_t i = 3 * static_cast<std::size_t>(e.i), j = 3 * static_cast<std::size_t>(e.j);
-    const double t = -e.hc * pairs_[k].shift;
-    b[i] += t * e.nx;
-    b[i + 1] += t * e.ny;
-    b[i + 2] += t * e.nz;
-    b[j] -= t * e.nx;
-    b[j + 1] -= t * e.ny;
-    b[j + 2] -= t * e.nz;
+    const double w = e.nx * (s[i] - s[j]) + e.ny * (s[i + 1] - s[j + 1]) + e.nz * (s[i + 2] - s[j + 2]) + pairs_[k].shift;
+    const double t = e.hc * w;
+    r[i] -= t * e.nx;
+    r[i + 1] -= t * e.ny;
+    r[i + 2] -= t * e.nz;
+    r[j] += t * e.nx;
+    r[j + 1] += t * e.ny;
+    r[j + 2] += t * e.nz;
   }
-  // The scale of the solve: the residual of the unlubricated velocities, i.e. the lubrication
-  // impulse over h they would receive. Converged when the residual is `tolerance` times that.
-  apply(s, q);
-  double ref2 = 0;
-  for (std::size_t k = 0; k < dim; ++k) {
-    r[k] = b[k] - q[k];
-    ref2 += r[k] * r[k];
-  }
+  ref2 = norm2(r, dim);
   const double ref = std::max(std::sqrt(ref2), 1e-300);
   double res2 = ref2;
   // Warm start, from the velocities before the kick (the previous solution, in balance with
   // the forces then), u = v - kicked F / m: plus the velocity change of the previous solve
   // (linear extrapolation: it carries the inertial part of the balance) when there is one for
   // the same particle order; else plus the kick's impulse through the diagonal block,
-  // D_i^-1 (kicked F_i) (exact for a particle with no lubricated pair).
+  // D_i^-1 (kicked F_i) (exact for a particle with no lubricated pair). x = v + delta, and the
+  // residual follows as r - (M + h R) delta.
   const bool extrapolate = kicked > 0 && last_dv_.size() == dim && last_generation_ == list.generation();
   if (kicked > 0) {
     for (std::size_t i = 0; i < n; ++i) {
@@ -320,14 +353,15 @@ void SqueezeLubrication::implicit_update(ParticleState& p, const LeesEdwardsBox&
       } else {
         sym_mul(&block_inv_[6 * i], imp, dv);
       }
-      x[3 * i] = u.vx - imp[0] * u.inv_mass + dv[0];
-      x[3 * i + 1] = u.vy - imp[1] * u.inv_mass + dv[1];
-      x[3 * i + 2] = u.vz - imp[2] * u.inv_mass + dv[2];
+      z[3 * i] = dv[0] - imp[0] * u.inv_mass;
+      z[3 * i + 1] = dv[1] - imp[1] * u.inv_mass;
+      z[3 * i + 2] = dv[2] - imp[2] * u.inv_mass;
     }
-    apply(x, q);
+    apply(z, q);
     res2 = 0;
     for (std::size_t k = 0; k < dim; ++k) {
-      r[k] = b[k] - q[k];
+      x[k] = s[k] + z[k];
+      r[k] -= q[k];
       res2 += r[k] * r[k];
     }
   } else {
@@ -341,12 +375,7 @@ void SqueezeLubrication::implicit_update(ParticleState& p, const LeesEdwardsBox&
     while (it < p_.max_iterations) {
       const double sas = apply(s, q);
       const double alpha = rz / sas;
-      res2 = 0;
-      for (std::size_t k = 0; k < dim; ++k) {
-        x[k] += alpha * s[k];
-        r[k] -= alpha * q[k];
-        res2 += r[k] * r[k];
-      }
+      res2 = axpy_pair_norm2(alpha, s, q, x, r, dim);
       ++it;
       if (res2 <= goal2) break;
       const double rz_new = precondition(r, z);
@@ -360,14 +389,15 @@ void SqueezeLubrication::implicit_update(ParticleState& p, const LeesEdwardsBox&
   ++solves_;
   total_iterations_ += it;
 
-  // The lubrication force that acted, for the stress: F_i = -c (n . (v'_i - v'_j + shift)) n.
-  for (std::size_t k = 0; k < sp_.size(); ++k) {
+  // The lubrication force that acted, for the stress and the energy balance (when asked):
+  // F_i = -c (n . (v'_i - v'_j + shift)) n.
+  for (std::size_t k = 0; with_stress && k < sp_.size(); ++k) {
     const SolverPair& e = sp_[k];
     const LubricatedPair& g = pairs_[k];
     const std::size_t i = 3 * static_cast<std::size_t>(e.i), j = 3 * static_cast<std::size_t>(e.j);
     const double w = e.nx * (x[i] - x[j]) + e.ny * (x[i + 1] - x[j + 1]) + e.nz * (x[i + 2] - x[j + 2]) + g.shift;
     stats.dissipation += e.hc * w * w;
-    if (with_stress) {
+    {
       const double fm = -g.c * w;
       const double dd[3] = {g.d.x, g.d.y, g.d.z}, ff[3] = {fm * e.nx, fm * e.ny, fm * e.nz};
       for (int a = 0; a < 3; ++a)
@@ -388,9 +418,11 @@ void SqueezeLubrication::implicit_update(ParticleState& p, const LeesEdwardsBox&
   }
   for (std::size_t i = 0; i < n; ++i) {
     Body& u = p.body[i];
-    // Backward Euler also removes (1/2) m |v' - v|^2: dissipation of the scheme.
-    const double dx = x[3 * i] - u.vx, dy = x[3 * i + 1] - u.vy, dz = x[3 * i + 2] - u.vz;
-    stats.dissipation += 0.5 * u.mass * (dx * dx + dy * dy + dz * dz);
+    if (with_stress) {
+      // Backward Euler also removes (1/2) m |v' - v|^2: dissipation of the scheme.
+      const double dx = x[3 * i] - u.vx, dy = x[3 * i + 1] - u.vy, dz = x[3 * i + 2] - u.vz;
+      stats.dissipation += 0.5 * u.mass * (dx * dx + dy * dy + dz * dz);
+    }
     u.vx = x[3 * i];
     u.vy = x[3 * i + 1];
     u.vz = x[3 * i + 2];

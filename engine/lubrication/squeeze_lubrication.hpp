@@ -52,7 +52,7 @@ struct LubricationStepStats {
   long pairs = 0;     // pairs in range
   int iterations = 0; // CG iterations of the implicit solve
   double residual = 0;
-  double dissipation = 0;  // energy the lubrication dissipated in this call (c w^2 h)
+  double dissipation = 0;  // energy the lubrication dissipated in this call (c w^2 h; implicit: when with_stress)
 };
 
 class SqueezeLubrication {
@@ -122,7 +122,7 @@ class SqueezeLubrication {
   std::vector<SolverPair> sp_;
   std::vector<double> diag_, block_inv_;
   // Work vectors (kept between steps: no allocation in the step loop).
-  std::vector<double> x_, b_, r_, z_, q_, s_;
+  std::vector<double> x_, r_, z_, q_, s_;
   // Symmetric Gauss-Seidel: for each particle the pairs whose other member comes earlier
   // (lower) or later (upper), with that member's index.
   struct SgsEntry {
