@@ -160,15 +160,15 @@ double SqueezeLubrication::apply(const double* __restrict v, double* __restrict 
       vi[2] = v[i + 2];
       acc[0] = acc[1] = acc[2] = 0;
     }
-    const double w = e.nx * (vi[0] - v[j]) + e.ny * (vi[1] - v[j + 1]) + e.nz * (vi[2] - v[j + 2]);
-    const double s = e.hc * w;
-    vav += s * w;
-    acc[0] += s * e.nx;
-    acc[1] += s * e.ny;
-    acc[2] += s * e.nz;
-    out[j] -= s * e.nx;
-    out[j + 1] -= s * e.ny;
-    out[j + 2] -= s * e.nz;
+    // The pair's block is h c n n^T = g g^T.
+    const double w = e.gx * (vi[0] - v[j]) + e.gy * (vi[1] - v[j + 1]) + e.gz * (vi[2] - v[j + 2]);
+    vav += w * w;
+    acc[0] += w * e.gx;
+    acc[1] += w * e.gy;
+    acc[2] += w * e.gz;
+    out[j] -= w * e.gx;
+    out[j + 1] -= w * e.gy;
+    out[j + 2] -= w * e.gz;
   }
   if (open) {
     out[cur] += acc[0];
@@ -237,10 +237,12 @@ void SqueezeLubrication::prepare_solver(const ParticleState& p, double h) {
     d[1] = d[2] = d[4] = 0;
   }
   sp_.resize(np);
+  gshift_.resize(np);
   for (std::size_t k = 0; k < np; ++k) {
     const Vec3& e = pairs_[k].n;
-    const double hc = h * pairs_[k].c;
-    sp_[k] = {pairs_[k].i, pairs_[k].j, hc, e.x, e.y, e.z};
+    const double hc = h * pairs_[k].c, g = std::sqrt(hc);
+    sp_[k] = {pairs_[k].i, pairs_[k].j, g * e.x, g * e.y, g * e.z};
+    gshift_[k] = g * pairs_[k].shift;
     const double add[6] = {hc * e.x * e.x, hc * e.x * e.y, hc * e.x * e.z, hc * e.y * e.y, hc * e.y * e.z, hc * e.z * e.z};
     double* di = &block_inv_[6 * static_cast<std::size_t>(pairs_[k].i)];
     double* dj = &block_inv_[6 * static_cast<std::size_t>(pairs_[k].j)];
@@ -276,7 +278,8 @@ void SqueezeLubrication::prepare_solver(const ParticleState& p, double h) {
       for (std::size_t k = 0; k < np; ++k) {
         const std::int32_t hi = std::max(pairs_[k].i, pairs_[k].j), lo = std::min(pairs_[k].i, pairs_[k].j);
         const std::int32_t row = lower ? hi : lo;
-        entries[fill_[row]++] = {lower ? lo : hi, sp_[k].hc, sp_[k].nx, sp_[k].ny, sp_[k].nz};
+        const Vec3& e = pairs_[k].n;
+        entries[fill_[row]++] = {lower ? lo : hi, h * pairs_[k].c, e.x, e.y, e.z};
       }
     };
     build(true, lower_start_, lower_);
@@ -321,14 +324,13 @@ void SqueezeLubrication::implicit_update(ParticleState& p, const LeesEdwardsBox&
   for (std::size_t k = 0; k < sp_.size(); ++k) {
     const SolverPair& e = sp_[k];
     const std::size_t i = 3 * static_cast<std::size_t>(e.i), j = 3 * static_cast<std::size_t>(e.j);
-    const double w = e.nx * (s[i] - s[j]) + e.ny * (s[i + 1] - s[j + 1]) + e.nz * (s[i + 2] - s[j + 2]) + pairs_[k].shift;
-    const double t = e.hc * w;
-    r[i] -= t * e.nx;
-    r[i + 1] -= t * e.ny;
-    r[i + 2] -= t * e.nz;
-    r[j] += t * e.nx;
-    r[j + 1] += t * e.ny;
-    r[j + 2] += t * e.nz;
+    const double w = e.gx * (s[i] - s[j]) + e.gy * (s[i + 1] - s[j + 1]) + e.gz * (s[i + 2] - s[j + 2]) + gshift_[k];
+    r[i] -= w * e.gx;
+    r[i + 1] -= w * e.gy;
+    r[i + 2] -= w * e.gz;
+    r[j] += w * e.gx;
+    r[j + 1] += w * e.gy;
+    r[j + 2] += w * e.gz;
   }
   ref2 = norm2(r, dim);
   const double ref = std::max(std::sqrt(ref2), 1e-300);
@@ -392,14 +394,14 @@ void SqueezeLubrication::implicit_update(ParticleState& p, const LeesEdwardsBox&
   // The lubrication force that acted, for the stress and the energy balance (when asked):
   // F_i = -c (n . (v'_i - v'_j + shift)) n.
   for (std::size_t k = 0; with_stress && k < sp_.size(); ++k) {
-    const SolverPair& e = sp_[k];
     const LubricatedPair& g = pairs_[k];
-    const std::size_t i = 3 * static_cast<std::size_t>(e.i), j = 3 * static_cast<std::size_t>(e.j);
-    const double w = e.nx * (x[i] - x[j]) + e.ny * (x[i + 1] - x[j + 1]) + e.nz * (x[i + 2] - x[j + 2]) + g.shift;
-    stats.dissipation += e.hc * w * w;
+    const Vec3& e = g.n;
+    const std::size_t i = 3 * static_cast<std::size_t>(g.i), j = 3 * static_cast<std::size_t>(g.j);
+    const double w = e.x * (x[i] - x[j]) + e.y * (x[i + 1] - x[j + 1]) + e.z * (x[i + 2] - x[j + 2]) + g.shift;
+    stats.dissipation += h * g.c * w * w;
     {
       const double fm = -g.c * w;
-      const double dd[3] = {g.d.x, g.d.y, g.d.z}, ff[3] = {fm * e.nx, fm * e.ny, fm * e.nz};
+      const double dd[3] = {g.d.x, g.d.y, g.d.z}, ff[3] = {fm * e.x, fm * e.y, fm * e.z};
       for (int a = 0; a < 3; ++a)
         for (int c = 0; c < 3; ++c) stats.virial[3 * a + c] += dd[a] * ff[c];
     }

@@ -113,13 +113,15 @@ class SqueezeLubrication {
     double c, shift;
   };
   std::vector<LubricatedPair> pairs_;
-  // The system M + h R: per pair h kappa/h_gap and n; per particle its diagonal (m + h drag)
-  // and the inverse of its 3x3 diagonal block (xx, xy, xz, yy, yz, zz).
+  // The system M + h R: per pair g = sqrt(h kappa/h_gap) n (its block is g g^T) and g times the
+  // Lees-Edwards shift; per particle its diagonal (m + h drag) and the inverse of its 3x3
+  // diagonal block (xx, xy, xz, yy, yz, zz).
   struct SolverPair {
     std::int32_t i, j;
-    double hc, nx, ny, nz;
+    double gx, gy, gz;
   };
   std::vector<SolverPair> sp_;
+  std::vector<double> gshift_;
   std::vector<double> diag_, block_inv_;
   // Work vectors (kept between steps: no allocation in the step loop).
   std::vector<double> x_, r_, z_, q_, s_;
