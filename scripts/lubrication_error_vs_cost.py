@@ -68,7 +68,8 @@ def scaling(grains, work, repeats):
     """Cost of the implicit lubricated scene relative to the dry one at equal N, and its growth
     with N: steps/s of the stepping alone (preparation excluded) over a short window; dry, wet
     (scene defaults) and wet with the previous solver settings run back to back, repeated,
-    medians. The ratio of each repeat is taken within the repeat (same machine load)."""
+    medians. The ratio of each repeat is taken within the repeat (same machine load). Measured
+    strain 0.4, 0.1, 0.1 at N = 500, 2000, 8000."""
     print('load average at start: %s' % (' '.join('%.2f' % x for x in os.getloadavg())))
     print('\n| N | dry steps/s | wet steps/s | wet / dry | wet ns per particle-step | CG it. per solve | '
           'previous wet steps/s | previous wet / dry | previous CG it. per half step |')
@@ -82,7 +83,9 @@ def scaling(grains, work, repeats):
                 s = copy.deepcopy(BASE)
                 s['particles']['count'] = n
                 s['protocol'] = {"type": "fixed_volume", "phi": 0.58, "shear_rate": 0.01}
-                s['run'].update({"transient_strain": 0.05, "measure_strain": 0.1, "sample_every_strain": 0.01})
+                # At least ~2000 measured steps of the dry scene at small N (its steps are short).
+                s['run'].update({"transient_strain": 0.05, "measure_strain": 0.1 * max(1, 2000 // n),
+                                 "sample_every_strain": 0.01})
                 if kind == 'dry':
                     del s['lubrication']
                 else:
