@@ -155,7 +155,7 @@ TEST(Lubrication, ViscousScalingSigmaXyProportionalToViscousShearRate) {
     s.run.transient_strain = 0.05;
     s.run.measure_strain = 0.15;
     s.run.sample_every_strain = 0.005;
-    const nlohmann::json out = Runner(s, RunOptions{"", 1, false, 0}).run();
+    const nlohmann::json out = Runner(s, RunOptions{"", 1, false, 0, ""}).run();
     ASSERT_EQ(out["outcome"], "completed");
     ratio.push_back(out["sigma_xy"]["mean"].get<double>() / (eta * 0.01));
     // In this limit nearly all the shear stress is hydrodynamic.

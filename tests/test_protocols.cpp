@@ -21,7 +21,7 @@ TEST(FixedNormalStress, HoldsTheSetPointFromAFarStart) {
   s.run.transient_strain = 0.5;
   s.run.measure_strain = 2.0;
   s.run.sample_every_strain = 0.01;
-  Runner r(s, RunOptions{"", 0, false});
+  Runner r(s, RunOptions{"", 0, false, 5, ""});
   const nlohmann::json out = r.run();
   EXPECT_EQ(out["outcome"], "completed");
   const nlohmann::json& sp = out["set_point"];
@@ -59,7 +59,7 @@ TEST(FixedShearStress, HoldsTheSetPoint) {
   Scene s = shear_stress_scene(300, 0.55, 2e-4, 1e-2, 0.05);
   s.run.transient_strain = 1.0;
   s.run.measure_strain = 2.0;
-  Runner r(s, RunOptions{"", 0, false});
+  Runner r(s, RunOptions{"", 0, false, 5, ""});
   const nlohmann::json out = r.run();
   EXPECT_EQ(out["outcome"], "completed");
   EXPECT_FALSE(out["set_point"]["arrested"].get<bool>());
@@ -75,7 +75,7 @@ TEST(FixedShearStress, JammedPackingArrestsAndSaysSo) {
   Scene s = shear_stress_scene(300, 0.65, 1e-5, 1e-3, 0.5);
   s.run.transient_strain = 0.5;
   s.run.measure_strain = 2.0;
-  Runner r(s, RunOptions{"", 0, false});
+  Runner r(s, RunOptions{"", 0, false, 5, ""});
   const nlohmann::json out = r.run();
   EXPECT_EQ(out["outcome"], "arrested") << out["set_point"].dump();
   EXPECT_TRUE(out["set_point"]["arrested"].get<bool>());

@@ -43,7 +43,7 @@ TEST_P(StabilitySuite, OutcomeIsTheStatedOne) {
   nlohmann::json summary;
   try {
     const Scene scene = load_scene(doc);
-    Runner runner(scene, RunOptions{"", 1, false, 0});
+    Runner runner(scene, RunOptions{"", 1, false, 0, ""});
     summary = runner.run();
     observed = "runs";
   } catch (const InputError& e) {
@@ -54,7 +54,9 @@ TEST_P(StabilitySuite, OutcomeIsTheStatedOne) {
     message = e.what();
   }
   ASSERT_EQ(observed, expect) << member["why"] << "\n" << message;
-  if (member.contains("message")) EXPECT_NE(message.find(member["message"].get<std::string>()), std::string::npos) << message;
+  if (member.contains("message")) {
+    EXPECT_NE(message.find(member["message"].get<std::string>()), std::string::npos) << message;
+  }
   if (observed != "runs") return;
   EXPECT_TRUE(all_finite(summary));
   EXPECT_LT(summary["max_overlap_ratio"].get<double>(), 0.5);

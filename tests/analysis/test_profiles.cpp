@@ -229,7 +229,7 @@ TEST(Profiles, RunWritesProfilesSnapshotsAndTheBandingSummary) {
   const std::string dir = ::testing::TempDir() + "/grains_profiles_run";
   std::filesystem::remove_all(dir);
   const Scene s = profiled_scene("both");
-  const nlohmann::json out = Runner(s, RunOptions{dir, 1, false, 0}).run();
+  const nlohmann::json out = Runner(s, RunOptions{dir, 1, false, 0, ""}).run();
   // 0.5 strain of samples every 0.01, a profile every second sample: 25 profiles x 5 slabs.
   EXPECT_EQ(count_lines(dir + "/profiles_y.csv"), 1 + 25 * 5);
   EXPECT_EQ(count_lines(dir + "/profiles_z.csv"), 1 + 25 * 5);
@@ -278,21 +278,21 @@ TEST(Profiles, ProfilesDoNotChangeTheRunAndSurviveACheckpoint) {
   Scene bare = profiled_scene("z");
   bare.observables = {};
   const Scene s = profiled_scene("z");
-  const nlohmann::json plain = Runner(bare, RunOptions{"", 1, false, 0}).run();
+  const nlohmann::json plain = Runner(bare, RunOptions{"", 1, false, 0, ""}).run();
   const std::string straight_dir = dir + "_straight";
   std::filesystem::remove_all(straight_dir);
-  const nlohmann::json straight = Runner(s, RunOptions{straight_dir, 1, false, 0}).run();
+  const nlohmann::json straight = Runner(s, RunOptions{straight_dir, 1, false, 0, ""}).run();
   // The scalar per-particle loop gives the pair loop's forces: the same run.
   for (const char* q : {"sigma_xy", "sigma_yy", "z"})
     EXPECT_NEAR(straight[q]["mean"].get<double>(), plain[q]["mean"].get<double>(),
                 1e-9 * std::fabs(plain[q]["mean"].get<double>()))
         << q;
   {
-    Runner r(s, RunOptions{dir, 1, false, 0});
+    Runner r(s, RunOptions{dir, 1, false, 0, ""});
     r.stop_after_steps(2345);
     EXPECT_THROW(r.run(), Interrupted);
   }
-  const nlohmann::json resumed = Runner(s, RunOptions{dir, 1, false, 0}).resume();
+  const nlohmann::json resumed = Runner(s, RunOptions{dir, 1, false, 0, ""}).resume();
   EXPECT_EQ(resumed["resumes"], 1);
   EXPECT_EQ(slurp(dir + "/profiles_z.csv"), slurp(straight_dir + "/profiles_z.csv"));
   EXPECT_EQ(slurp(dir + "/snapshots.extxyz"), slurp(straight_dir + "/snapshots.extxyz"));
