@@ -1,6 +1,7 @@
 # The engine: one realisation of the model, as a library used by the CLI, the campaign
 # manager and the tests.
 add_library(grains_engine
+  core/simd.cpp
   state/particles.cpp
   neighbor/neighbor_list.cpp
   contact/contact_forces.cpp

@@ -85,35 +85,13 @@ VectorKernel vector_kernel(PairKernel k, bool stress, bool spill) {
   return nullptr;
 }
 
-PairKernel kernel_from_environment() {
-  const char* env = std::getenv("GRAINS_SIMD");
-  const std::string want = env ? env : "";
-  if (want == "scalar") return PairKernel::Scalar;
-  if (want == "avx512" && !ContactForces::avx512_supported())
-    std::cerr << "[grains] GRAINS_SIMD=avx512 but this CPU (or build) has no AVX-512: using the scalar pair loop\n";
-  else if (!want.empty() && want != "auto" && want != "avx512")
-    std::cerr << "[grains] GRAINS_SIMD=" << want << " not understood (auto, avx512, scalar): using auto\n";
-  return ContactForces::avx512_supported() ? PairKernel::Avx512 : PairKernel::Scalar;
-}
-
 }  // namespace
 
-bool ContactForces::avx512_supported() {
-#if defined(GRAINS_HAVE_AVX512_KERNEL)
-  static const bool yes = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") &&
-                          __builtin_cpu_supports("avx512vl");
-  return yes;
-#else
-  return false;
-#endif
-}
+bool ContactForces::avx512_supported() { return grains::avx512_supported(); }
 
-PairKernel ContactForces::default_kernel() {
-  static const PairKernel k = kernel_from_environment();
-  return k;
-}
+PairKernel ContactForces::default_kernel() { return default_simd_path(); }
 
-const char* ContactForces::kernel_name(PairKernel k) { return k == PairKernel::Avx512 ? "avx512" : "scalar"; }
+const char* ContactForces::kernel_name(PairKernel k) { return simd_path_name(k); }
 
 ContactForces::ContactForces() : kernel_(default_kernel()) {}
 

@@ -22,6 +22,7 @@
 
 #include "contact/hookean_contact.hpp"
 #include "contact/pair_loop.hpp"
+#include "core/simd.hpp"
 #include "neighbor/neighbor_list.hpp"
 #include "state/lees_edwards_box.hpp"
 #include "state/particles.hpp"
@@ -39,8 +40,8 @@ struct ContactStepStats {
   double worst_overlap = 0;
 };
 
-// Which implementation walks the pairs.
-enum class PairKernel { Scalar, Avx512 };
+// Which implementation walks the pairs (core/simd.hpp).
+using PairKernel = SimdPath;
 
 class ContactForces {
  public:

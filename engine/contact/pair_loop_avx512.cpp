@@ -12,6 +12,8 @@
 // FMA, so forces, torques, springs and the stress sum agree bit for bit with the scalar path.
 #include <immintrin.h>
 
+#include <cstdint>
+
 #include "contact/pair_loop.hpp"
 
 namespace grains::pair_loop {
@@ -121,6 +123,66 @@ GRAINS_INLINE void add_row(Wrench* __restrict w, __m512d row) {
   _mm512_store_pd(p, add(_mm512_load_pd(p), row));
 }
 
+// The positions and radii of 8 particle records: [x y z r] of lanes l and l+4 in one register,
+// then 4x4 (as the spins in load_lanes).
+struct Positions {
+  __m512d x, y, z, r;
+};
+
+GRAINS_INLINE Positions load_positions(const Body* __restrict body, const std::int32_t* idx) {
+  __m512d p[4];
+  for (int l = 0; l < 4; ++l)
+    p[l] = _mm512_insertf64x4(_mm512_castpd256_pd512(_mm256_load_pd(&body[idx[l]].x)), _mm256_load_pd(&body[idx[l + 4]].x), 1);
+  const __m512i lo = _mm512_setr_epi64(0, 1, 8, 9, 4, 5, 12, 13);
+  const __m512i hi = _mm512_setr_epi64(2, 3, 10, 11, 6, 7, 14, 15);
+  const __m512d u0 = _mm512_unpacklo_pd(p[0], p[1]), u1 = _mm512_unpacklo_pd(p[2], p[3]);
+  const __m512d v0 = _mm512_unpackhi_pd(p[0], p[1]), v1 = _mm512_unpackhi_pd(p[2], p[3]);
+  return {_mm512_permutex2var_pd(u0, lo, u1), _mm512_permutex2var_pd(v0, lo, v1), _mm512_permutex2var_pd(u0, hi, u1),
+          _mm512_permutex2var_pd(v0, hi, v1)};
+}
+
+// The springs of 8 pairs anywhere in the list <-> three component vectors.
+GRAINS_INLINE void gather_history(const Vec3* h, const std::int32_t* k, __m512d& hx, __m512d& hy, __m512d& hz) {
+  __m512d a[4];
+  for (int l = 0; l < 4; ++l)
+    a[l] = _mm512_insertf64x4(_mm512_castpd256_pd512(_mm256_maskz_loadu_pd(0x7, &h[k[l]].x)),
+                              _mm256_maskz_loadu_pd(0x7, &h[k[l + 4]].x), 1);
+  const __m512i lo = _mm512_setr_epi64(0, 1, 8, 9, 4, 5, 12, 13);
+  const __m512i hi = _mm512_setr_epi64(2, 3, 10, 11, 6, 7, 14, 15);
+  const __m512d p0 = _mm512_unpacklo_pd(a[0], a[1]), p1 = _mm512_unpacklo_pd(a[2], a[3]);
+  const __m512d q0 = _mm512_unpackhi_pd(a[0], a[1]), q1 = _mm512_unpackhi_pd(a[2], a[3]);
+  hx = _mm512_permutex2var_pd(p0, lo, p1);
+  hz = _mm512_permutex2var_pd(p0, hi, p1);
+  hy = _mm512_permutex2var_pd(q0, lo, q1);
+}
+
+GRAINS_INLINE void scatter_history(Vec3* h, const std::int32_t* k, __mmask8 valid, __m512d hx, __m512d hy, __m512d hz) {
+  const __m512d zero = _mm512_setzero_pd();
+  const __m512d t0 = _mm512_unpacklo_pd(hx, hy), t1 = _mm512_unpackhi_pd(hx, hy);  // [x0 y0 x2 y2 ..], [x1 y1 ..]
+  const __m512d t2 = _mm512_unpacklo_pd(hz, zero), t3 = _mm512_unpackhi_pd(hz, zero);
+  const __m512i first = _mm512_setr_epi64(0, 1, 8, 9, 2, 3, 10, 11), second = _mm512_setr_epi64(4, 5, 12, 13, 6, 7, 14, 15);
+  const __m512d e[4] = {_mm512_permutex2var_pd(t0, first, t2),    // lanes 0, 2
+                        _mm512_permutex2var_pd(t1, first, t3),    // lanes 1, 3
+                        _mm512_permutex2var_pd(t0, second, t2),   // lanes 4, 6
+                        _mm512_permutex2var_pd(t1, second, t3)};  // lanes 5, 7
+  for (int l = 0; l < 8; ++l) {
+    const __m512d v = e[(l & 1) + 2 * (l >> 2)];
+    const __m256d row = (l & 2) ? _mm512_extractf64x4_pd(v, 1) : _mm512_castpd512_pd256(v);
+    _mm256_mask_storeu_pd(&h[k[l]].x, static_cast<__mmask8>(((valid >> l) & 1) * 0x7), row);
+  }
+}
+
+// Bit l of an 8-bit mask spread to bits 3l, 3l+1, 3l+2: the doubles of 8 consecutive Vec3.
+struct Spread3 {
+  std::uint32_t m[256];
+  constexpr Spread3() : m() {
+    for (unsigned b = 0; b < 256; ++b)
+      for (unsigned l = 0; l < 8; ++l)
+        if (b >> l & 1) m[b] |= 0x7u << (3 * l);
+  }
+};
+constexpr Spread3 kSpread3{};
+
 // Loop constants.
 struct Consts {
   __m512d ly, half_ly, neg_half_ly, off, jump, lx, lz, inv_lx, inv_lz;
@@ -136,167 +198,177 @@ struct Carry {
   __mmask8 nan_seen = 0;
 };
 
-// U chunks of 8 pairs from k0, every statement applied to the U chunks in turn: the chunks are
-// independent until the scatter, so interleaving them in program order lets the core overlap
-// their long dependency chains (sqrt, division, sqrt, division per contact).
-template <int U, bool kStress, bool kSpill>
-GRAINS_INLINE void chunks(const Consts& C, const Range& R, std::size_t k0, Carry& S) {
+// Screening: ~40% of the listed pairs are not in contact. A cheap first pass over each block of
+// the list computes only the distance (first half of the records, the same operations as the
+// contact kernel), resets the springs of the pairs that do not touch, and queues the others in
+// pair order; the contact kernel then runs on full chunks of 8 touching pairs.
+constexpr int kBlock = 256;  // listed pairs screened at a time
+struct Queue {
+  // Up to 7 carried over, a block, and a chunk of padding.
+  static constexpr int kCapacity = 8 + kBlock + 8;
+  alignas(64) std::int32_t i[kCapacity], j[kCapacity], dest[kCapacity], k[kCapacity];
+  int count = 0;
+};
+
+// Minimum image of x_i - x_j (LeesEdwardsBox::minimum_image, as in the scalar kernel); the
+// masks say which lanes crossed y up and down (the velocity needs the same correction).
+GRAINS_INLINE void image(const Consts& C, __m512d& dx, __m512d& dy, __m512d& dz, __mmask8& up, __mmask8& down) {
+  up = _mm512_cmp_pd_mask(dy, C.half_ly, _CMP_GT_OQ);
+  down = _mm512_cmp_pd_mask(dy, C.neg_half_ly, _CMP_LT_OQ) & static_cast<__mmask8>(~up);
+  dy = _mm512_mask_sub_pd(dy, up, dy, C.ly);
+  dx = _mm512_mask_sub_pd(dx, up, dx, C.off);
+  dy = _mm512_mask_add_pd(dy, down, dy, C.ly);
+  dx = _mm512_mask_add_pd(dx, down, dx, C.off);
+  dx = sub(dx, mul(C.lx, round_nearest(mul(dx, C.inv_lx))));
+  dz = sub(dz, mul(C.lz, round_nearest(mul(dz, C.inv_lz))));
+}
+
+// Not (r2 >= (r_i + r_j)^2): a NaN distance counts as a contact, as in the scalar kernel.
+GRAINS_INLINE __mmask8 touching(__m512d dx, __m512d dy, __m512d dz, __m512d sum_r) {
+  const __m512d r2 = add(add(mul(dx, dx), mul(dy, dy)), mul(dz, dz));
+  return _mm512_cmp_pd_mask(r2, mul(sum_r, sum_r), _CMP_NGE_UQ);
+}
+
+// Screens listed pairs [k0, k0 + 8) (lanes in `valid`) into the queue.
+template <bool kSpill>
+GRAINS_INLINE void screen(const Consts& C, const Range& R, std::size_t k0, __mmask8 valid, Queue& q) {
   const Body* __restrict body = R.body;
-  Wrench* __restrict wrench = R.wrench;
-  if (R.prefetch != 0 && k0 + 8 * U + R.prefetch <= R.end) {
+  if (R.prefetch != 0 && k0 + 8 + R.prefetch <= R.end) {
     // Large systems: the partners' records and accumulator rows some chunks ahead are not in
     // cache (sorted, they are near in index but first touched in no order a prefetcher sees).
     const std::int32_t* pj = R.pair_j + k0 + R.prefetch;
     const std::int32_t* dj = (kSpill ? R.dest_j : R.pair_j) + k0 + R.prefetch;
-    for (int l = 0; l < 8 * U; ++l) {
-      const char* q = reinterpret_cast<const char*>(body + pj[l]);
-      _mm_prefetch(q, _MM_HINT_T0);
-      _mm_prefetch(q + 64, _MM_HINT_T0);
-      __builtin_prefetch(wrench + dj[l], 1, 3);
+    for (int l = 0; l < 8; ++l) {
+      const char* p = reinterpret_cast<const char*>(body + pj[l]);
+      _mm_prefetch(p, _MM_HINT_T0);
+      _mm_prefetch(p + 64, _MM_HINT_T0);
+      __builtin_prefetch(R.wrench + dj[l], 1, 3);
     }
   }
-  Lanes a[U], b[U];
-  for (int u = 0; u < U; ++u) {
-    a[u] = load_lanes(body, R.pair_i + k0 + 8 * u);
-    b[u] = load_lanes(body, R.pair_j + k0 + 8 * u);
+  // Lanes beyond the range read particle 0 and are dropped.
+  alignas(32) std::int32_t ii[8], jj[8];
+  const __m256i iv = _mm256_maskz_loadu_epi32(valid, R.pair_i + k0);
+  const __m256i jv = _mm256_maskz_loadu_epi32(valid, R.pair_j + k0);
+  _mm256_store_si256(reinterpret_cast<__m256i*>(ii), iv);
+  _mm256_store_si256(reinterpret_cast<__m256i*>(jj), jv);
+  const Positions a = load_positions(body, ii), b = load_positions(body, jj);
+  __m512d dx = sub(a.x, b.x), dy = sub(a.y, b.y), dz = sub(a.z, b.z);
+  __mmask8 up, down;
+  image(C, dx, dy, dz, up, down);
+  const __mmask8 touch = touching(dx, dy, dz, add(a.r, b.r)) & valid;
+  const __m256i kv = _mm256_add_epi32(_mm256_set1_epi32(static_cast<int>(k0)), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
+  const int at = q.count;
+  _mm256_storeu_si256(reinterpret_cast<__m256i*>(q.i + at), _mm256_maskz_compress_epi32(touch, iv));
+  _mm256_storeu_si256(reinterpret_cast<__m256i*>(q.j + at), _mm256_maskz_compress_epi32(touch, jv));
+  if constexpr (kSpill) {
+    const __m256i dv = _mm256_maskz_loadu_epi32(valid, R.dest_j + k0);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(q.dest + at), _mm256_maskz_compress_epi32(touch, dv));
   }
-  __m512d hx[U], hy[U], hz[U];
-  for (int u = 0; u < U; ++u) load_history(R.history + k0 + 8 * u, hx[u], hy[u], hz[u]);
+  _mm256_storeu_si256(reinterpret_cast<__m256i*>(q.k + at), _mm256_maskz_compress_epi32(touch, kv));
+  q.count = at + __builtin_popcount(touch);
+  // Pairs not in contact lose their spring.
+  const __mmask8 apart = valid & static_cast<__mmask8>(~touch);
+  if (apart) {
+    const std::uint32_t m = kSpread3.m[apart];
+    double* h = &R.history[k0].x;
+    _mm512_mask_storeu_pd(h, static_cast<__mmask8>(m), C.zero);
+    _mm512_mask_storeu_pd(h + 8, static_cast<__mmask8>(m >> 8), C.zero);
+    _mm512_mask_storeu_pd(h + 16, static_cast<__mmask8>(m >> 16), C.zero);
+  }
+}
+
+// The contact law on 8 queued pairs from q[at] (lanes in `valid`; the others repeat a valid
+// pair and exert nothing).
+template <bool kStress, bool kSpill>
+GRAINS_INLINE void contacts(const Consts& C, const Range& R, const Queue& q, int at, __mmask8 valid, Carry& S) {
+  const Body* __restrict body = R.body;
+  Wrench* __restrict wrench = R.wrench;
+  const std::int32_t* ii = q.i + at;
+  const std::int32_t* jj = q.j + at;
+  const std::int32_t* kk = q.k + at;
+  const std::int32_t* dj = (kSpill ? q.dest : q.j) + at;
+  const __mmask8 touch = valid;
+  const Lanes a = load_lanes(body, ii), b = load_lanes(body, jj);
+  __m512d hx, hy, hz;
+  gather_history(R.history, kk, hx, hy, hz);
 
   // Separation and relative velocity, Lees-Edwards minimum image.
-  __m512d dx[U], dy[U], dz[U], dvx[U], dvy[U], dvz[U];
-  for (int u = 0; u < U; ++u) {
-    dx[u] = sub(a[u].x, b[u].x);
-    dy[u] = sub(a[u].y, b[u].y);
-    dz[u] = sub(a[u].z, b[u].z);
-    dvx[u] = sub(a[u].vx, b[u].vx);
-    dvy[u] = sub(a[u].vy, b[u].vy);
-    dvz[u] = sub(a[u].vz, b[u].vz);
-  }
-  for (int u = 0; u < U; ++u) {
-    const __mmask8 up = _mm512_cmp_pd_mask(dy[u], C.half_ly, _CMP_GT_OQ);
-    const __mmask8 down = _mm512_cmp_pd_mask(dy[u], C.neg_half_ly, _CMP_LT_OQ) & static_cast<__mmask8>(~up);
-    dy[u] = _mm512_mask_sub_pd(dy[u], up, dy[u], C.ly);
-    dx[u] = _mm512_mask_sub_pd(dx[u], up, dx[u], C.off);
-    dvx[u] = _mm512_mask_sub_pd(dvx[u], up, dvx[u], C.jump);
-    dy[u] = _mm512_mask_add_pd(dy[u], down, dy[u], C.ly);
-    dx[u] = _mm512_mask_add_pd(dx[u], down, dx[u], C.off);
-    dvx[u] = _mm512_mask_add_pd(dvx[u], down, dvx[u], C.jump);
-  }
-  for (int u = 0; u < U; ++u) {
-    dx[u] = sub(dx[u], mul(C.lx, round_nearest(mul(dx[u], C.inv_lx))));
-    dz[u] = sub(dz[u], mul(C.lz, round_nearest(mul(dz[u], C.inv_lz))));
-  }
-  __m512d r2[U], sum_r[U];
-  __mmask8 touch[U];
-  for (int u = 0; u < U; ++u) {
-    r2[u] = add(add(mul(dx[u], dx[u]), mul(dy[u], dy[u])), mul(dz[u], dz[u]));
-    sum_r[u] = add(a[u].r, b[u].r);
-    // Not (r2 >= sum_r^2): a NaN distance counts as a contact, as in the scalar kernel.
-    touch[u] = _mm512_cmp_pd_mask(r2[u], mul(sum_r[u], sum_r[u]), _CMP_NGE_UQ);
-  }
-  if constexpr (U == 1)
-    if (touch[0] == 0) {  // no contact among the 8: springs reset, nothing to add
-      store_history(R.history + k0, C.zero, C.zero, C.zero);
-      return;
-    }
+  __m512d dx = sub(a.x, b.x), dy = sub(a.y, b.y), dz = sub(a.z, b.z);
+  __m512d dvx = sub(a.vx, b.vx);
+  const __m512d dvy = sub(a.vy, b.vy), dvz = sub(a.vz, b.vz);
+  __mmask8 up, down;
+  image(C, dx, dy, dz, up, down);
+  dvx = _mm512_mask_sub_pd(dvx, up, dvx, C.jump);
+  dvx = _mm512_mask_add_pd(dvx, down, dvx, C.jump);
+  const __m512d r2 = add(add(mul(dx, dx), mul(dy, dy)), mul(dz, dz));
+  const __m512d sum_r = add(a.r, b.r);
 
   // Normal force: spring and per-pair dashpot.
-  __m512d dist[U], nx[U], ny[U], nz[U], delta[U], vn[U], eta_t[U], fn[U];
-  for (int u = 0; u < U; ++u) dist[u] = _mm512_sqrt_pd(r2[u]);
-  __m512d meff[U];
-  for (int u = 0; u < U; ++u) meff[u] = _mm512_div_pd(mul(a[u].m, b[u].m), add(a[u].m, b[u].m));
-  for (int u = 0; u < U; ++u) {
-    const __m512d inv_dist = _mm512_div_pd(C.one, dist[u]);
-    nx[u] = mul(dx[u], inv_dist);
-    ny[u] = mul(dy[u], inv_dist);
-    nz[u] = mul(dz[u], inv_dist);
-  }
-  __m512d eta_n[U];
-  for (int u = 0; u < U; ++u) eta_n[u] = mul(C.alpha, _mm512_sqrt_pd(mul(meff[u], C.kn)));
-  for (int u = 0; u < U; ++u) {
-    delta[u] = sub(sum_r[u], dist[u]);
-    vn[u] = add(add(mul(dvx[u], nx[u]), mul(dvy[u], ny[u])), mul(dvz[u], nz[u]));
-    eta_t[u] = mul(C.tdamp, eta_n[u]);
-    fn[u] = sub(mul(C.kn, delta[u]), mul(eta_n[u], vn[u]));
-  }
+  const __m512d dist = _mm512_sqrt_pd(r2);
+  const __m512d meff = _mm512_div_pd(mul(a.m, b.m), add(a.m, b.m));
+  const __m512d inv_dist = _mm512_div_pd(C.one, dist);
+  const __m512d nx = mul(dx, inv_dist), ny = mul(dy, inv_dist), nz = mul(dz, inv_dist);
+  const __m512d eta_n = mul(C.alpha, _mm512_sqrt_pd(mul(meff, C.kn)));
+  const __m512d delta = sub(sum_r, dist);
+  const __m512d vn = add(add(mul(dvx, nx), mul(dvy, ny)), mul(dvz, nz));
+  const __m512d eta_t = mul(C.tdamp, eta_n);
+  const __m512d fn = sub(mul(C.kn, delta), mul(eta_n, vn));
 
   // Tangential slip of the contact points: v_ij - v_n n - (r_i w_i + r_j w_j) x n.
-  __m512d vtx[U], vty[U], vtz[U];
-  for (int u = 0; u < U; ++u) {
-    const __m512d sx = add(mul(a[u].r, a[u].wx), mul(b[u].r, b[u].wx));
-    const __m512d sy = add(mul(a[u].r, a[u].wy), mul(b[u].r, b[u].wy));
-    const __m512d sz = add(mul(a[u].r, a[u].wz), mul(b[u].r, b[u].wz));
-    vtx[u] = sub(sub(dvx[u], mul(vn[u], nx[u])), sub(mul(sy, nz[u]), mul(sz, ny[u])));
-    vty[u] = sub(sub(dvy[u], mul(vn[u], ny[u])), sub(mul(sz, nx[u]), mul(sx, nz[u])));
-    vtz[u] = sub(sub(dvz[u], mul(vn[u], nz[u])), sub(mul(sx, ny[u]), mul(sy, nx[u])));
-  }
+  const __m512d sx = add(mul(a.r, a.wx), mul(b.r, b.wx));
+  const __m512d sy = add(mul(a.r, a.wy), mul(b.r, b.wy));
+  const __m512d sz = add(mul(a.r, a.wz), mul(b.r, b.wz));
+  const __m512d vtx = sub(sub(dvx, mul(vn, nx)), sub(mul(sy, nz), mul(sz, ny)));
+  const __m512d vty = sub(sub(dvy, mul(vn, ny)), sub(mul(sz, nx), mul(sx, nz)));
+  const __m512d vtz = sub(sub(dvz, mul(vn, nz)), sub(mul(sx, ny), mul(sy, nx)));
 
   // Spring: project onto the tangent plane, accumulate the slip; Coulomb cap.
-  __m512d ftx[U], fty[U], ftz[U], ft2[U], fcrit[U];
-  __mmask8 slide[U];
-  unsigned any_slide = 0;
-  for (int u = 0; u < U; ++u) {
-    const __m512d hn = add(add(mul(hx[u], nx[u]), mul(hy[u], ny[u])), mul(hz[u], nz[u]));
-    hx[u] = add(sub(hx[u], mul(hn, nx[u])), mul(C.dt, vtx[u]));
-    hy[u] = add(sub(hy[u], mul(hn, ny[u])), mul(C.dt, vty[u]));
-    hz[u] = add(sub(hz[u], mul(hn, nz[u])), mul(C.dt, vtz[u]));
-    ftx[u] = sub(mul(C.neg_kt, hx[u]), mul(eta_t[u], vtx[u]));
-    fty[u] = sub(mul(C.neg_kt, hy[u]), mul(eta_t[u], vty[u]));
-    ftz[u] = sub(mul(C.neg_kt, hz[u]), mul(eta_t[u], vtz[u]));
-    ft2[u] = add(add(mul(ftx[u], ftx[u]), mul(fty[u], fty[u])), mul(ftz[u], ftz[u]));
-    fcrit[u] = mul(C.mu, _mm512_andnot_pd(C.sign, fn[u]));
-    slide[u] = _mm512_cmp_pd_mask(ft2[u], mul(fcrit[u], fcrit[u]), _CMP_GT_OQ) & touch[u];
-    any_slide |= slide[u];
-  }
-  if (any_slide) {
+  const __m512d hn = add(add(mul(hx, nx), mul(hy, ny)), mul(hz, nz));
+  hx = add(sub(hx, mul(hn, nx)), mul(C.dt, vtx));
+  hy = add(sub(hy, mul(hn, ny)), mul(C.dt, vty));
+  hz = add(sub(hz, mul(hn, nz)), mul(C.dt, vtz));
+  __m512d ftx = sub(mul(C.neg_kt, hx), mul(eta_t, vtx));
+  __m512d fty = sub(mul(C.neg_kt, hy), mul(eta_t, vty));
+  __m512d ftz = sub(mul(C.neg_kt, hz), mul(eta_t, vtz));
+  const __m512d ft2 = add(add(mul(ftx, ftx), mul(fty, fty)), mul(ftz, ftz));
+  const __m512d fcrit = mul(C.mu, _mm512_andnot_pd(C.sign, fn));
+  const __mmask8 slide = _mm512_cmp_pd_mask(ft2, mul(fcrit, fcrit), _CMP_GT_OQ) & touch;
+  if (slide) {
     // Sliding: |F_t| = mu |F_n|, and the spring that force implies.
-    __m512d scale[U];
-    for (int u = 0; u < U; ++u) scale[u] = _mm512_sqrt_pd(ft2[u]);
-    for (int u = 0; u < U; ++u) scale[u] = _mm512_div_pd(fcrit[u], scale[u]);
-    for (int u = 0; u < U; ++u) {
-      ftx[u] = _mm512_mask_mul_pd(ftx[u], slide[u], ftx[u], scale[u]);
-      fty[u] = _mm512_mask_mul_pd(fty[u], slide[u], fty[u], scale[u]);
-      ftz[u] = _mm512_mask_mul_pd(ftz[u], slide[u], ftz[u], scale[u]);
-      hx[u] = _mm512_mask_mov_pd(hx[u], slide[u], mul(C.neg_inv_kt, add(ftx[u], mul(eta_t[u], vtx[u]))));
-      hy[u] = _mm512_mask_mov_pd(hy[u], slide[u], mul(C.neg_inv_kt, add(fty[u], mul(eta_t[u], vty[u]))));
-      hz[u] = _mm512_mask_mov_pd(hz[u], slide[u], mul(C.neg_inv_kt, add(ftz[u], mul(eta_t[u], vtz[u]))));
-    }
+    const __m512d scale = _mm512_div_pd(fcrit, _mm512_sqrt_pd(ft2));
+    ftx = _mm512_mask_mul_pd(ftx, slide, ftx, scale);
+    fty = _mm512_mask_mul_pd(fty, slide, fty, scale);
+    ftz = _mm512_mask_mul_pd(ftz, slide, ftz, scale);
+    hx = _mm512_mask_mov_pd(hx, slide, mul(C.neg_inv_kt, add(ftx, mul(eta_t, vtx))));
+    hy = _mm512_mask_mov_pd(hy, slide, mul(C.neg_inv_kt, add(fty, mul(eta_t, vty))));
+    hz = _mm512_mask_mov_pd(hz, slide, mul(C.neg_inv_kt, add(ftz, mul(eta_t, vtz))));
   }
-  // Pairs not in contact lose their spring and exert nothing.
-  for (int u = 0; u < U; ++u)
-    store_history(R.history + k0 + 8 * u, _mm512_maskz_mov_pd(touch[u], hx[u]), _mm512_maskz_mov_pd(touch[u], hy[u]),
-                  _mm512_maskz_mov_pd(touch[u], hz[u]));
+  scatter_history(R.history, kk, valid, hx, hy, hz);
 
   // Force F = F_n n + F_t on i; torques -r n x F_t on i and on j.
-  __m512d fx[U], fy[U], fz[U], tix[U], tiy[U], tiz[U], tjx[U], tjy[U], tjz[U];
-  for (int u = 0; u < U; ++u) {
-    fx[u] = _mm512_maskz_mov_pd(touch[u], add(mul(fn[u], nx[u]), ftx[u]));
-    fy[u] = _mm512_maskz_mov_pd(touch[u], add(mul(fn[u], ny[u]), fty[u]));
-    fz[u] = _mm512_maskz_mov_pd(touch[u], add(mul(fn[u], nz[u]), ftz[u]));
-    const __m512d cx = sub(mul(ny[u], ftz[u]), mul(nz[u], fty[u]));
-    const __m512d cy = sub(mul(nz[u], ftx[u]), mul(nx[u], ftz[u]));
-    const __m512d cz = sub(mul(nx[u], fty[u]), mul(ny[u], ftx[u]));
-    const __m512d neg_ri = _mm512_xor_pd(a[u].r, C.sign), neg_rj = _mm512_xor_pd(b[u].r, C.sign);
-    tix[u] = _mm512_maskz_mov_pd(touch[u], mul(neg_ri, cx));
-    tiy[u] = _mm512_maskz_mov_pd(touch[u], mul(neg_ri, cy));
-    tiz[u] = _mm512_maskz_mov_pd(touch[u], mul(neg_ri, cz));
-    tjx[u] = _mm512_maskz_mov_pd(touch[u], mul(neg_rj, cx));
-    tjy[u] = _mm512_maskz_mov_pd(touch[u], mul(neg_rj, cy));
-    tjz[u] = _mm512_maskz_mov_pd(touch[u], mul(neg_rj, cz));
-  }
+  __m512d fx = _mm512_maskz_mov_pd(touch, add(mul(fn, nx), ftx));
+  __m512d fy = _mm512_maskz_mov_pd(touch, add(mul(fn, ny), fty));
+  __m512d fz = _mm512_maskz_mov_pd(touch, add(mul(fn, nz), ftz));
+  const __m512d cx = sub(mul(ny, ftz), mul(nz, fty));
+  const __m512d cy = sub(mul(nz, ftx), mul(nx, ftz));
+  const __m512d cz = sub(mul(nx, fty), mul(ny, ftx));
+  const __m512d neg_ri = _mm512_xor_pd(a.r, C.sign), neg_rj = _mm512_xor_pd(b.r, C.sign);
+  __m512d tix = _mm512_maskz_mov_pd(touch, mul(neg_ri, cx));
+  __m512d tiy = _mm512_maskz_mov_pd(touch, mul(neg_ri, cy));
+  __m512d tiz = _mm512_maskz_mov_pd(touch, mul(neg_ri, cz));
+  __m512d tjx = _mm512_maskz_mov_pd(touch, mul(neg_rj, cx));
+  __m512d tjy = _mm512_maskz_mov_pd(touch, mul(neg_rj, cy));
+  __m512d tjz = _mm512_maskz_mov_pd(touch, mul(neg_rj, cz));
 
   // Overlap diagnosis: largest delta / min(r_i, r_j), and the first NaN.
-  const __m512i lane = _mm512_setr_epi64(0, 1, 2, 3, 4, 5, 6, 7);
-  for (int u = 0; u < U; ++u) {
-    const __m512d ratio = _mm512_div_pd(delta[u], _mm512_min_pd(a[u].r, b[u].r));
-    const __m512i kv = _mm512_add_epi64(_mm512_set1_epi64(static_cast<long long>(k0 + 8 * u)), lane);
-    const __mmask8 better = _mm512_cmp_pd_mask(ratio, S.best, _CMP_GT_OQ) & touch[u];
+  {
+    const __m512d ratio = _mm512_div_pd(delta, _mm512_min_pd(a.r, b.r));
+    const __m512i kv = _mm512_cvtepi32_epi64(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(kk)));
+    const __mmask8 better = _mm512_cmp_pd_mask(ratio, S.best, _CMP_GT_OQ) & touch;
     S.best = _mm512_mask_mov_pd(S.best, better, ratio);
-    S.best_overlap = _mm512_mask_mov_pd(S.best_overlap, better, delta[u]);
+    S.best_overlap = _mm512_mask_mov_pd(S.best_overlap, better, delta);
     S.best_k = _mm512_mask_mov_epi64(S.best_k, better, kv);
-    const __mmask8 nan =
-        _mm512_cmp_pd_mask(ratio, ratio, _CMP_UNORD_Q) & touch[u] & static_cast<__mmask8>(~S.nan_seen);
+    const __mmask8 nan = _mm512_cmp_pd_mask(ratio, ratio, _CMP_UNORD_Q) & touch & static_cast<__mmask8>(~S.nan_seen);
     S.nan_k = _mm512_mask_mov_epi64(S.nan_k, nan, kv);
     S.nan_seen |= nan;
   }
@@ -304,45 +376,39 @@ GRAINS_INLINE void chunks(const Consts& C, const Range& R, std::size_t k0, Carry
   if constexpr (kStress) {
     // Products in the vector, sums in pair order: the stress is the scalar path's, bit for bit
     // (a fixed-stress controller feeds it back every step).
-    for (int u = 0; u < U; ++u) {
-      alignas(64) double prod[9][8];
-      const __m512d d[3] = {dx[u], dy[u], dz[u]}, f[3] = {fx[u], fy[u], fz[u]};
-      for (int r = 0; r < 3; ++r)
-        for (int q = 0; q < 3; ++q) _mm512_store_pd(prod[3 * r + q], mul(d[r], f[q]));
-      // All 8 lanes, in order and without branches: an idle lane adds a zero product, which
-      // changes no sum (the sums start at +0, so they never are -0).
-      for (int l = 0; l < 8; ++l)
-        for (int q = 0; q < 9; ++q) S.vir[q] += prod[q][l];
-      S.contacts += __builtin_popcount(touch[u]);
-    }
+    alignas(64) double prod[9][8];
+    const __m512d d[3] = {dx, dy, dz}, f[3] = {fx, fy, fz};
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) _mm512_store_pd(prod[3 * r + c], mul(d[r], f[c]));
+    // All 8 lanes, in order and without branches: an idle lane adds a zero product, which
+    // changes no sum (the sums start at +0, so they never are -0; its separation is finite).
+    for (int l = 0; l < 8; ++l)
+      for (int c = 0; c < 9; ++c) S.vir[c] += prod[c][l];
+    S.contacts += __builtin_popcount(touch);
   }
 
   // Rows [F, 0, T_i, 0] for i and [-F, 0, T_j, 0] for j, added in pair order (x + (-F) is
-  // x - F exactly; the -0 of idle lanes adds nothing).
-  for (int u = 0; u < U; ++u) {
-    __m512d gx = _mm512_xor_pd(fx[u], C.sign), gy = _mm512_xor_pd(fy[u], C.sign), gz = _mm512_xor_pd(fz[u], C.sign);
-    __m512d zi = C.zero, zi2 = C.zero, zj = C.zero, zj2 = C.zero;
-    transpose8(fx[u], fy[u], fz[u], zi, tix[u], tiy[u], tiz[u], zi2);
-    transpose8(gx, gy, gz, zj, tjx[u], tjy[u], tjz[u], zj2);
-    const std::int32_t* ii = R.pair_i + k0 + 8 * u;
-    const std::int32_t* dj = (kSpill ? R.dest_j : R.pair_j) + k0 + 8 * u;
-    add_row(wrench + ii[0], fx[u]);
-    add_row(wrench + dj[0], gx);
-    add_row(wrench + ii[1], fy[u]);
-    add_row(wrench + dj[1], gy);
-    add_row(wrench + ii[2], fz[u]);
-    add_row(wrench + dj[2], gz);
-    add_row(wrench + ii[3], zi);
-    add_row(wrench + dj[3], zj);
-    add_row(wrench + ii[4], tix[u]);
-    add_row(wrench + dj[4], tjx[u]);
-    add_row(wrench + ii[5], tiy[u]);
-    add_row(wrench + dj[5], tjy[u]);
-    add_row(wrench + ii[6], tiz[u]);
-    add_row(wrench + dj[6], tjz[u]);
-    add_row(wrench + ii[7], zi2);
-    add_row(wrench + dj[7], zj2);
-  }
+  // x - F exactly; the zeros of idle lanes add nothing).
+  __m512d gx = _mm512_xor_pd(fx, C.sign), gy = _mm512_xor_pd(fy, C.sign), gz = _mm512_xor_pd(fz, C.sign);
+  __m512d zi = C.zero, zi2 = C.zero, zj = C.zero, zj2 = C.zero;
+  transpose8(fx, fy, fz, zi, tix, tiy, tiz, zi2);
+  transpose8(gx, gy, gz, zj, tjx, tjy, tjz, zj2);
+  add_row(wrench + ii[0], fx);
+  add_row(wrench + dj[0], gx);
+  add_row(wrench + ii[1], fy);
+  add_row(wrench + dj[1], gy);
+  add_row(wrench + ii[2], fz);
+  add_row(wrench + dj[2], gz);
+  add_row(wrench + ii[3], zi);
+  add_row(wrench + dj[3], zj);
+  add_row(wrench + ii[4], tix);
+  add_row(wrench + dj[4], tjx);
+  add_row(wrench + ii[5], tiy);
+  add_row(wrench + dj[5], tjy);
+  add_row(wrench + ii[6], tiz);
+  add_row(wrench + dj[6], tjz);
+  add_row(wrench + ii[7], zi2);
+  add_row(wrench + dj[7], zj2);
 }
 
 template <bool kStress, bool kSpill>
@@ -375,10 +441,36 @@ std::size_t run(const Params& P, const Range& R, Accum& A) {
   S.best_k = _mm512_set1_epi64(-1);
   S.nan_k = _mm512_set1_epi64(-1);
 
-  constexpr int kU = 1;
-  std::size_t k = R.begin;
-  for (; k + 8 * kU <= R.end; k += 8 * kU) chunks<kU, kStress, kSpill>(C, R, k, S);
-  for (; k + 8 <= R.end; k += 8) chunks<1, kStress, kSpill>(C, R, k, S);
+  Queue q;
+  for (std::size_t k = R.begin; k < R.end;) {
+    const std::size_t block_end = R.end - k > kBlock ? k + kBlock : R.end;  // (no std::min: see above)
+    for (; k + 8 <= block_end; k += 8) screen<kSpill>(C, R, k, 0xFF, q);
+    if (k < block_end) {
+      screen<kSpill>(C, R, k, static_cast<__mmask8>((1u << (block_end - k)) - 1), q);
+      k = block_end;
+    }
+    int at = 0;
+    for (; at + 8 <= q.count; at += 8) contacts<kStress, kSpill>(C, R, q, at, 0xFF, S);
+    const int left = q.count - at;  // < 8: carried to the next block
+    for (int l = 0; l < left; ++l) {
+      q.i[l] = q.i[at + l];
+      q.j[l] = q.j[at + l];
+      q.dest[l] = q.dest[at + l];
+      q.k[l] = q.k[at + l];
+    }
+    q.count = left;
+  }
+  if (q.count > 0) {
+    // The last touching pairs: pad the chunk with copies of the last one.
+    for (int l = q.count; l < 8; ++l) {
+      q.i[l] = q.i[q.count - 1];
+      q.j[l] = q.j[q.count - 1];
+      q.dest[l] = q.dest[q.count - 1];
+      q.k[l] = q.k[q.count - 1];
+    }
+    contacts<kStress, kSpill>(C, R, q, 0, static_cast<__mmask8>((1u << q.count) - 1), S);
+  }
+  const std::size_t k = R.end;
 
   // Fold the lanes into the thread's totals (pair order: lower k wins ties).
   if constexpr (kStress) {
