@@ -32,16 +32,17 @@ target_include_directories(grains_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${GR
 target_link_libraries(grains_engine PUBLIC OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json Eigen3::Eigen
                       PRIVATE valijson)
 
-# The pair loop's AVX-512 kernel is its own translation unit, compiled for AVX-512 and entered
-# only when the CPU has it (ContactForces checks at run time): the library stays portable to any
-# x86-64. No FMA contraction in the pair loop, so its scalar and vector paths agree bit for bit.
-set_source_files_properties(contact/contact_forces.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
+# The AVX-512 kernels of the pair loop and of the integrator are their own translation units,
+# compiled for AVX-512 and entered only when the CPU has it (core/simd.cpp checks at run time):
+# the library stays portable to any x86-64. No FMA contraction in those loops, so their scalar
+# and vector paths agree bit for bit.
+set_source_files_properties(contact/contact_forces.cpp integrate/velocity_verlet.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
 include(CheckCXXCompilerFlag)
 check_cxx_compiler_flag("-mavx512f -mavx512dq -mavx512vl" GRAINS_CXX_HAS_AVX512)
 if(GRAINS_CXX_HAS_AVX512 AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
-  target_sources(grains_engine PRIVATE contact/pair_loop_avx512.cpp)
+  target_sources(grains_engine PRIVATE contact/pair_loop_avx512.cpp integrate/velocity_verlet_avx512.cpp)
   # (GCC 12 warns falsely about the undefined registers inside its own intrinsics.)
-  set_source_files_properties(contact/pair_loop_avx512.cpp PROPERTIES
+  set_source_files_properties(contact/pair_loop_avx512.cpp integrate/velocity_verlet_avx512.cpp PROPERTIES
                               COMPILE_OPTIONS "-mavx512f;-mavx512dq;-mavx512vl;-ffp-contract=off;-Wno-maybe-uninitialized;-Wno-uninitialized")
   target_compile_definitions(grains_engine PRIVATE GRAINS_HAVE_AVX512_KERNEL)
 endif()

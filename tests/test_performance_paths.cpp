@@ -1,7 +1,8 @@
 // The fast paths against the portable ones: the AVX-512 pair loop against the scalar loop over
 // hookean_contact() (forces, torques, springs, stress, overlap diagnosis) on dense sheared
 // states with Lees-Edwards crossings, sliding and sticking contacts, mu_p = 0 and large mu_p,
-// at one and two threads; the fused kick + drift against kick then drift; the neighbour list
+// at one and two threads; the fused kick + drift against kick then drift, and the AVX-512
+// integrator against the portable one; the neighbour list
 // of an elongated box (cells ordered along its long axis) against brute force.
 #include <gtest/gtest.h>
 
@@ -293,6 +294,64 @@ TEST(Integration, FusedKickDriftIsKickThenDriftBitForBit) {
     EXPECT_TRUE(same_bits(a.displacement, b.displacement));
     EXPECT_EQ(ra.max_displacement, rb.max_displacement);
     EXPECT_EQ(ra.finite, rb.finite);
+  }
+}
+
+TEST(Integration, Avx512AndScalarLoopsAreTheSameBitForBit) {
+  // The AVX-512 kick, drift and kick + drift against the portable loops, on a sheared state with
+  // contact forces, particles pushed across every face (Lees-Edwards wrap) and, last, one that
+  // is no longer finite.
+  REQUIRE_AVX512();
+  State st = sheared_state(300, 0.6, 0.5, 43);
+  ContactForces f;
+  ContactStepStats stats;
+  f.compute(st.p, st.box, st.list, HookeanContact::make(1, 0.5, 0.5), 0.01, 1, false, stats);
+  st.box.advance(0.01);
+  Random rng(7);
+  for (Body& b : st.p.body) {
+    b.wx = 0.01 * (2 * rng.uniform() - 1);
+    b.wy = 0.01 * (2 * rng.uniform() - 1);
+    b.wz = 0.01 * (2 * rng.uniform() - 1);
+  }
+  for (Vec3& d : st.p.displacement) d = Vec3{0.1 * rng.uniform(), -0.1 * rng.uniform(), 0.05 * rng.uniform()};
+  // A few particles next to each face, moving out of the box through it within one step.
+  for (int k = 0; k < 12; ++k) {
+    Body& b = st.p.body[17 * k + 3];
+    const bool up = k % 2 == 0;
+    double& x = k / 2 % 3 == 0 ? b.x : k / 2 % 3 == 1 ? b.y : b.z;
+    double& v = k / 2 % 3 == 0 ? b.vx : k / 2 % 3 == 1 ? b.vy : b.vz;
+    const double l = k / 2 % 3 == 0 ? st.box.lx : k / 2 % 3 == 1 ? st.box.ly : st.box.lz;
+    x = up ? l - 1e-3 : 1e-3;
+    v = up ? 1.0 : -1.0;
+  }
+  const auto same = [](const ParticleState& a, const ParticleState& b) {
+    return std::memcmp(a.body.data(), b.body.data(), a.size() * sizeof(Body)) == 0 && same_bits(a.displacement, b.displacement);
+  };
+  for (int threads : {1, 2, 3}) {
+    SCOPED_TRACE("threads " + std::to_string(threads));
+    ParticleState a = st.p, b = st.p;
+    kick(a, 0.005, threads, SimdPath::Scalar);
+    kick(b, 0.005, threads, SimdPath::Avx512);
+    EXPECT_TRUE(same(a, b)) << "kick";
+    DriftResult ra = drift(a, st.box, 0.01, threads, SimdPath::Scalar);
+    DriftResult rb = drift(b, st.box, 0.01, threads, SimdPath::Avx512);
+    EXPECT_TRUE(same(a, b)) << "drift";
+    EXPECT_EQ(ra.max_displacement, rb.max_displacement);
+    EXPECT_TRUE(ra.finite && rb.finite);
+    ra = kick_drift(a, st.box, 0.005, 0.01, threads, SimdPath::Scalar);
+    rb = kick_drift(b, st.box, 0.005, 0.01, threads, SimdPath::Avx512);
+    EXPECT_TRUE(same(a, b)) << "kick + drift";
+    EXPECT_EQ(ra.max_displacement, rb.max_displacement);
+    EXPECT_GT(ra.max_displacement, 0.1);
+    for (const Body& q : b.body) {
+      EXPECT_TRUE(q.x >= 0 && q.x < st.box.lx && q.y >= 0 && q.y < st.box.ly && q.z >= 0 && q.z < st.box.lz);
+    }
+    a.body[5].vy = b.body[5].vy = std::numeric_limits<double>::infinity();
+    ra = kick_drift(a, st.box, 0.005, 0.01, threads, SimdPath::Scalar);
+    rb = kick_drift(b, st.box, 0.005, 0.01, threads, SimdPath::Avx512);
+    EXPECT_FALSE(ra.finite);
+    EXPECT_FALSE(rb.finite);
+    EXPECT_EQ(ra.max_displacement, rb.max_displacement);
   }
 }
 

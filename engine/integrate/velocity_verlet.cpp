@@ -1,7 +1,11 @@
 #include "integrate/velocity_verlet.hpp"
 
+#include <omp.h>
+
 #include <algorithm>
 #include <cmath>
+
+#include "integrate/verlet_kernels.hpp"
 
 namespace grains {
 
@@ -32,7 +36,7 @@ inline bool drift_one(Body& q, Vec3& disp, const LeesEdwardsBox& box, double gdo
 }
 
 template <bool kKick>
-DriftResult move(ParticleState& p, const LeesEdwardsBox& box, double h, double dt, int threads) {
+DriftResult move_scalar(ParticleState& p, const LeesEdwardsBox& box, double h, double dt, int threads) {
   const std::size_t n = p.size();
   Body* __restrict b = p.body.data();
   Vec3* __restrict disp = p.displacement.data();
@@ -53,10 +57,70 @@ DriftResult move(ParticleState& p, const LeesEdwardsBox& box, double h, double d
   }
   return {std::sqrt(max2), finite};
 }
+
+#if defined(GRAINS_HAVE_AVX512_KERNEL)
+void wrap_body(Body& q, const void* box) { static_cast<const LeesEdwardsBox*>(box)->wrap(q.x, q.y, q.z, q.vx); }
+
+verlet::Move move_args(ParticleState& p, const LeesEdwardsBox& box, double h, double dt) {
+  return {p.body.data(), p.displacement.data(), p.force.data(), p.torque.data(), h, dt, box.shear_rate,
+          box.lx, box.ly, box.lz, wrap_body, &box};
+}
+
+// Static contiguous ranges per thread, as schedule(static); one thread runs without a parallel region.
+template <class F>
+void split(std::size_t n, int threads, F&& f) {
+  if (threads <= 1) {
+    f(0, std::size_t{0}, n);
+    return;
+  }
+#pragma omp parallel num_threads(threads)
+  {
+    const std::size_t t = omp_get_thread_num(), m = omp_get_num_threads();
+    f(static_cast<int>(t), n * t / m, n * (t + 1) / m);
+  }
+}
+
+template <bool kKick>
+DriftResult move_avx512(ParticleState& p, const LeesEdwardsBox& box, double h, double dt, int threads) {
+  const verlet::Move m = move_args(p, box, h, dt);
+  constexpr int kMaxThreads = 256;
+  const int nt = std::clamp(threads, 1, kMaxThreads);
+  verlet::Moved part[kMaxThreads] = {};
+  split(p.size(), nt, [&](int t, std::size_t lo, std::size_t hi) {
+    part[t] = kKick ? verlet::avx512_kick_drift(m, lo, hi) : verlet::avx512_drift(m, lo, hi);
+  });
+  double max2 = 0;
+  bool finite = true;
+  for (int t = 0; t < nt; ++t) {
+    max2 = std::max(max2, part[t].max2);
+    finite = finite && part[t].finite;
+  }
+  return {std::sqrt(max2), finite};
+}
+#endif
+
+template <bool kKick>
+DriftResult move(ParticleState& p, const LeesEdwardsBox& box, double h, double dt, int threads, SimdPath path) {
+#if defined(GRAINS_HAVE_AVX512_KERNEL)
+  if (path == SimdPath::Avx512 && avx512_supported()) return move_avx512<kKick>(p, box, h, dt, threads);
+#else
+  (void)path;
+#endif
+  return move_scalar<kKick>(p, box, h, dt, threads);
+}
 }  // namespace
 
-void kick(ParticleState& p, double h, int threads) {
+void kick(ParticleState& p, double h, int threads, SimdPath path) {
   const std::size_t n = p.size();
+#if defined(GRAINS_HAVE_AVX512_KERNEL)
+  if (path == SimdPath::Avx512 && avx512_supported()) {
+    const verlet::Move m{p.body.data(), nullptr, p.force.data(), p.torque.data(), h, 0, 0, 0, 0, 0, nullptr, nullptr};
+    split(n, std::clamp(threads, 1, 256), [&](int, std::size_t lo, std::size_t hi) { verlet::avx512_kick(m, lo, hi); });
+    return;
+  }
+#else
+  (void)path;
+#endif
   Body* __restrict b = p.body.data();
   const Vec3* __restrict f = p.force.data();
   const Vec3* __restrict t = p.torque.data();
@@ -64,12 +128,12 @@ void kick(ParticleState& p, double h, int threads) {
   for (std::size_t i = 0; i < n; ++i) kick_one(b[i], f[i], t[i], h);
 }
 
-DriftResult drift(ParticleState& p, const LeesEdwardsBox& box, double dt, int threads) {
-  return move<false>(p, box, 0.0, dt, threads);
+DriftResult drift(ParticleState& p, const LeesEdwardsBox& box, double dt, int threads, SimdPath path) {
+  return move<false>(p, box, 0.0, dt, threads, path);
 }
 
-DriftResult kick_drift(ParticleState& p, const LeesEdwardsBox& box, double h, double dt, int threads) {
-  return move<true>(p, box, h, dt, threads);
+DriftResult kick_drift(ParticleState& p, const LeesEdwardsBox& box, double h, double dt, int threads, SimdPath path) {
+  return move<true>(p, box, h, dt, threads, path);
 }
 
 }  // namespace grains
