@@ -169,6 +169,15 @@ int breakdown(const Args& a, const Scene& s) {
   const double pair_us = timed([&] { forces.compute(p, box, list, sim.contact_law(), dt, a.threads, false, stats); }, reps);
   const double pair_stress_us =
       timed([&] { forces.compute(p, box, list, sim.contact_law(), dt, a.threads, true, stats); }, reps);
+  // The contact loop with the second half kick in its last pass, as dry steps run it (the kick
+  // alternates in sign so that the velocities stay where they are).
+  double sign = 1;
+  const double pair_kick_us = timed(
+      [&] {
+        forces.compute(p, box, list, sim.contact_law(), dt, a.threads, false, stats, sign * 0.5 * dt);
+        sign = -sign;
+      },
+      reps);
   ParticleState pb = p;
   NeighborList lb = list;
   const double build_us = timed([&] { lb.build(pb, box, a.threads); }, std::max(5L, reps / 20));
@@ -183,6 +192,7 @@ int breakdown(const Args& a, const Scene& s) {
         kick(pi, 0.5 * dt, a.threads);
       },
       reps);
+  const double integrate_kick_drift_us = timed([&] { kick_drift(pi, box, 0.5 * dt, dt, a.threads); }, reps);
   const double integrate_unfused_us = timed(
       [&] {
         kick(pi, 0.5 * dt, a.threads);
@@ -194,12 +204,13 @@ int breakdown(const Args& a, const Scene& s) {
   const double every = std::max(1.0, s.run.sample_every_strain / (s.protocol.shear_rate * dt));
   std::printf(
       "{\"n\": %.0f, \"threads\": %d, \"kernel\": \"%s\", \"pairs\": %zu, \"step_us\": %.2f, \"pair_forces_us\": %.2f, "
-      "\"pair_forces_with_stress_us\": %.2f, \"neighbor_build_us\": %.1f, \"builds_per_step\": %.5f, "
-      "\"neighbor_build_per_step_us\": %.2f, \"integration_us\": %.2f, \"integration_unfused_us\": %.2f, "
+      "\"pair_forces_with_stress_us\": %.2f, \"pair_forces_with_kick_us\": %.2f, \"neighbor_build_us\": %.1f, \"builds_per_step\": %.5f, "
+      "\"neighbor_build_per_step_us\": %.2f, \"integration_us\": %.2f, \"kick_drift_us\": %.2f, "
+      "\"integration_unfused_us\": %.2f, "
       "\"sample_us\": %.1f, "
       "\"sample_per_step_us\": %.3f, \"sample_every_steps\": %.0f}\n",
       n, a.threads, ContactForces::kernel_name(forces.kernel()), list.size(), step_us, pair_us, pair_stress_us,
-      build_us, builds_per_step, build_us * builds_per_step, integrate_us, integrate_unfused_us, sample_us,
+      pair_kick_us, build_us, builds_per_step, build_us * builds_per_step, integrate_us, integrate_kick_drift_us, integrate_unfused_us, sample_us,
       sample_us / every, every);
   return 0;
 }

@@ -76,7 +76,8 @@ void Simulation::initialise() {
   compute_forces(true);
 }
 
-void Simulation::compute_forces(bool with_stress) {
+bool Simulation::compute_forces(bool with_stress, double kick) {
+  bool kicked = false;
   if (audit_) {
     audit_->contact_forces(particles_, box_, neighbors_, law_, scene_.run.dt, stats_);
     with_stress = true;
@@ -85,7 +86,9 @@ void Simulation::compute_forces(bool with_stress) {
     particle_stress_->contact_forces(particles_, box_, neighbors_, law_, scene_.run.dt, stats_);
     with_stress = true;
   } else {
-    contact_forces_.compute(particles_, box_, neighbors_, law_, scene_.run.dt, threads_, with_stress, stats_);
+    kicked = kick != 0 && !lubrication_;
+    contact_forces_.compute(particles_, box_, neighbors_, law_, scene_.run.dt, threads_, with_stress, stats_,
+                            kicked ? kick : 0.0);
   }
   if (lubrication_ && lubrication_->params().scheme == LubricationParams::Scheme::Explicit) {
     lubrication_->add_forces(particles_, box_, neighbors_, with_stress, lub_stats_);
@@ -99,6 +102,7 @@ void Simulation::compute_forces(bool with_stress) {
     s << "overlap beyond " << kMaxOverlapRatio << " of the smaller radius";
     unstable(s.str());
   }
+  return kicked;
 }
 
 void Simulation::unstable(const std::string& cause) const {
@@ -173,8 +177,8 @@ void Simulation::step(bool with_stress) {
   if (lubrication_) lubrication_->invalidate_geometry();
   if (!dr.finite) unstable("a position or velocity is no longer finite");
   if (neighbors_.needs_rebuild(dr.max_displacement, box_)) neighbors_.build(particles_, box_, threads_);
-  compute_forces(stress);
-  kick(particles_, 0.5 * dt, threads_);
+  // Dry scenes: the second half kick in the contact loop's last pass (the same bits).
+  if (!compute_forces(stress, fused_kick ? 0.5 * dt : 0.0)) kick(particles_, 0.5 * dt, threads_);
   if (implicit && !once) lubricate(0.5 * dt, stress, 0.5 * dt);
   Tensor3 virial = stats_.virial;
   if (lubrication_)

@@ -112,7 +112,9 @@ class Simulation {
   void configure_neighbors();
   // Implicit lubrication of the velocities over h; kicked: time the forces were kicked in since the last solve.
   void lubricate(double h, bool with_stress, double kicked);
-  void compute_forces(bool with_stress);
+  // Contact (and explicit lubrication) forces. kick != 0: a dry scene's half kick with them,
+  // done in the contact loop's last pass when it can; returns whether it was.
+  bool compute_forces(bool with_stress, double kick = 0);
   [[noreturn]] void unstable(const std::string& cause) const;
 
   Scene scene_;

@@ -355,6 +355,29 @@ TEST(Integration, Avx512AndScalarLoopsAreTheSameBitForBit) {
   }
 }
 
+TEST(Integration, KickInTheContactLoopIsComputeThenKickBitForBit) {
+  // Dry steps apply the second half kick in the contact loop's last pass.
+  const State st = sheared_state(300, 0.6, 0.5, 47);
+  const HookeanContact law = HookeanContact::make(1, 0.5, 0.5);
+  for (PairKernel k : {PairKernel::Scalar, PairKernel::Avx512}) {
+    if (k == PairKernel::Avx512 && !ContactForces::avx512_supported()) continue;
+    for (int threads : {1, 2}) {
+      SCOPED_TRACE(std::string(ContactForces::kernel_name(k)) + ", threads " + std::to_string(threads));
+      State a = st, b = st;
+      ContactForces fa, fb;
+      fa.set_kernel(k);
+      fb.set_kernel(k);
+      ContactStepStats sa, sb;
+      fa.compute(a.p, a.box, a.list, law, 0.01, threads, true, sa);
+      kick(a.p, 0.005, threads, k);
+      fb.compute(b.p, b.box, b.list, law, 0.01, threads, true, sb, 0.005);
+      EXPECT_EQ(std::memcmp(a.p.body.data(), b.p.body.data(), a.p.size() * sizeof(Body)), 0);
+      EXPECT_TRUE(same_bits(a.p.force, b.p.force) && same_bits(a.p.torque, b.p.torque));
+      EXPECT_EQ(std::memcmp(sa.virial.data(), sb.virial.data(), sizeof(sa.virial)), 0);
+    }
+  }
+}
+
 TEST(NeighborListOrder, ElongatedBoxesMatchBruteForce) {
   // Cells are numbered along the long axis of an elongated box (and the contact loop's
   // threads cut there); the list must not change.

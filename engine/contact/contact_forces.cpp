@@ -102,11 +102,11 @@ void ContactForces::set_kernel(PairKernel k) {
 
 void ContactForces::compute(ParticleState& p, const LeesEdwardsBox& box, NeighborList& list,
                             const HookeanContact& law, double dt, int threads, bool with_stress,
-                            ContactStepStats& stats) {
+                            ContactStepStats& stats, double kick) {
   if (with_stress)
-    run<true>(p, box, list, law, dt, threads, stats);
+    run<true>(p, box, list, law, dt, threads, stats, kick);
   else
-    run<false>(p, box, list, law, dt, threads, stats);
+    run<false>(p, box, list, law, dt, threads, stats, kick);
 }
 
 void ContactForces::plan(const NeighborList& list, std::size_t n, int nt) {
@@ -161,7 +161,8 @@ void ContactForces::plan(const NeighborList& list, std::size_t n, int nt) {
 
 template <bool kStress>
 void ContactForces::run(ParticleState& p, const LeesEdwardsBox& box, NeighborList& list,
-                        const HookeanContact& law, double dt, int threads, ContactStepStats& stats) {
+                        const HookeanContact& law, double dt, int threads, ContactStepStats& stats,
+                        double kick) {
   const std::size_t n = p.size();
   const int nt = std::max(1, threads);
   plan(list, n, nt);
@@ -215,6 +216,24 @@ void ContactForces::run(ParticleState& p, const LeesEdwardsBox& box, NeighborLis
         dst.tx += src.tx; dst.ty += src.ty; dst.tz += src.tz;
         src = Wrench{};
       }
+    }
+    if (kick != 0) {
+      Body* __restrict body = p.body.data();
+      for (std::int32_t m = lo; m < hi; ++m) {
+        const Vec3 f{w[m].fx, w[m].fy, w[m].fz}, t{w[m].tx, w[m].ty, w[m].tz};
+        force[m] = f;
+        torque[m] = t;
+        w[m] = Wrench{};
+        Body& b = body[m];  // as kick_one in integrate/velocity_verlet.cpp
+        const double hm = kick * b.inv_mass, hw = kick * b.inv_inertia;
+        b.vx += hm * f.x;
+        b.vy += hm * f.y;
+        b.vz += hm * f.z;
+        b.wx += hw * t.x;
+        b.wy += hw * t.y;
+        b.wz += hw * t.z;
+      }
+      return;
     }
     for (std::int32_t m = lo; m < hi; ++m) {
       force[m] = Vec3{w[m].fx, w[m].fy, w[m].fz};

@@ -47,10 +47,12 @@ class ContactForces {
  public:
   ContactForces();  // default_kernel()
 
-  // Overwrites p.force and p.torque with the contact forces.
+  // Overwrites p.force and p.torque with the contact forces. With kick != 0 the pass that writes
+  // them out also applies the half kick v += kick F/m, w += kick T/I with them (the operations
+  // of integrate/velocity_verlet's kick(), the same bits): one pass over the particles less.
   void compute(ParticleState& p, const LeesEdwardsBox& box, NeighborList& list,
                const HookeanContact& law, double dt, int threads, bool with_stress,
-               ContactStepStats& stats);
+               ContactStepStats& stats, double kick = 0);
 
   PairKernel kernel() const { return kernel_; }
   // Throws InputError when asked for AVX-512 on a CPU without it.
@@ -65,7 +67,7 @@ class ContactForces {
  private:
   template <bool kStress>
   void run(ParticleState& p, const LeesEdwardsBox& box, NeighborList& list,
-           const HookeanContact& law, double dt, int threads, ContactStepStats& stats);
+           const HookeanContact& law, double dt, int threads, ContactStepStats& stats, double kick);
   // Thread ranges and spill slots for this list and thread count (kept until either changes).
   void plan(const NeighborList& list, std::size_t n, int threads);
 
