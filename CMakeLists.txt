@@ -48,6 +48,7 @@ add_subdirectory(engine)
 add_subdirectory(campaign)
 add_subdirectory(analysis)
 add_subdirectory(app)
+add_subdirectory(bench)  # the benchmark driver (bench/README.md), linked against the engine
 
 if(GRAINS_BUILD_TESTS)
   enable_testing()

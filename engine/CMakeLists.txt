@@ -46,8 +46,3 @@ if(GRAINS_CXX_HAS_AVX512 AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64"
                               COMPILE_OPTIONS "-mavx512f;-mavx512dq;-mavx512vl;-ffp-contract=off;-Wno-maybe-uninitialized;-Wno-uninitialized")
   target_compile_definitions(grains_engine PRIVATE GRAINS_HAVE_AVX512_KERNEL)
 endif()
-
-# The benchmark driver (bench/, see bench/README.md) links the engine; it is built with it.
-if(EXISTS ${CMAKE_SOURCE_DIR}/bench/CMakeLists.txt)
-  add_subdirectory(${CMAKE_SOURCE_DIR}/bench ${CMAKE_BINARY_DIR}/bench)
-endif()
