@@ -64,8 +64,8 @@ inline double round_nearest(double v) {
 }
 
 #if defined(__x86_64__) || defined(__i386__)
-// AVX-512 kernels (pair_loop_avx512.cpp). Process whole chunks of 8 pairs from r.begin and
-// return the first pair not processed (the caller finishes the tail with the scalar kernel).
+// AVX-512 kernels (pair_loop_avx512.cpp). Process pairs from r.begin and return the first pair
+// not processed (the caller finishes any tail with the scalar kernel; today they do them all).
 std::size_t avx512_forces(const Params& p, const Range& r, Accum& a);
 std::size_t avx512_forces_stress(const Params& p, const Range& r, Accum& a);
 std::size_t avx512_forces_spill(const Params& p, const Range& r, Accum& a);

@@ -1,11 +1,15 @@
 // AVX-512 pair kernel: the Hookean contact law of hookean_contact.hpp on 8 pairs at a time.
 // Compiled with -mavx512f -mavx512dq -mavx512vl -ffp-contract=off and called only when the CPU
-// has those (ContactForces checks). Everything here is in an anonymous namespace except the
+// has those (core/simd.cpp checks). Everything here is in an anonymous namespace except the
 // four entry points, so no inline code compiled for AVX-512 can leak into portable callers.
 //
+// Two passes per block of 256 listed pairs. The screen reads only the first half of each
+// record (x, y, z, r), takes the minimum image and the distance, zeroes the springs of the pairs
+// apart (~40% of the list) and queues the touching ones in pair order. The contact pass then
+// runs the law on full chunks of 8 queued pairs (fewer than 8 left wait for the next block).
 // Data movement is the cost, so: each lane's particle record (Body: x, y, z, r, v, m in one
 // cache line, the spin at the start of the next) is loaded as rows and transposed in registers;
-// the 8 springs are one contiguous 192-byte block, de-interleaved with permutes; the results are
+// the springs are gathered and scattered per lane as [x y z] rows; the results are
 // transposed back to one 64-byte Wrench row per particle and added in place, lane after lane
 // (pairs sorted by i share rows; the in-order adds keep the scalar summation order exactly).
 // Operation for operation this is the scalar kernel: same products, sums and their order, no
