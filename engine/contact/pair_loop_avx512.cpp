@@ -255,7 +255,9 @@ GRAINS_INLINE void screen(const Consts& C, const Range& R, std::size_t k0, __mma
   const __m256i jv = _mm256_maskz_loadu_epi32(valid, R.pair_j + k0);
   _mm256_store_si256(reinterpret_cast<__m256i*>(ii), iv);
   _mm256_store_si256(reinterpret_cast<__m256i*>(jj), jv);
-  const Positions a = load_positions(body, ii), b = load_positions(body, jj);
+  // Full chunks take the record indices straight from the list (no trip through the stack).
+  const bool full = valid == 0xFF;
+  const Positions a = load_positions(body, full ? R.pair_i + k0 : ii), b = load_positions(body, full ? R.pair_j + k0 : jj);
   __m512d dx = sub(a.x, b.x), dy = sub(a.y, b.y), dz = sub(a.z, b.z);
   __mmask8 up, down;
   image(C, dx, dy, dz, up, down);
