@@ -217,6 +217,12 @@ void ContactForces::run(ParticleState& p, const LeesEdwardsBox& box, NeighborLis
         src = Wrench{};
       }
     }
+#if defined(GRAINS_HAVE_AVX512_KERNEL)
+    if (vec) {
+      pair_loop::avx512_write_out(w, force, torque, p.body.data(), kick, lo, hi);
+      return;
+    }
+#endif
     if (kick != 0) {
       Body* __restrict body = p.body.data();
       for (std::int32_t m = lo; m < hi; ++m) {

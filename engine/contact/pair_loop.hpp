@@ -70,6 +70,9 @@ std::size_t avx512_forces(const Params& p, const Range& r, Accum& a);
 std::size_t avx512_forces_stress(const Params& p, const Range& r, Accum& a);
 std::size_t avx512_forces_spill(const Params& p, const Range& r, Accum& a);
 std::size_t avx512_forces_spill_stress(const Params& p, const Range& r, Accum& a);
+// Particles [lo, hi): force and torque out of the rows, rows cleared, and with kick != 0 the
+// half kick v += kick F/m, w += kick T/I (the integrator's kick_one, the same bits).
+void avx512_write_out(Wrench* w, Vec3* force, Vec3* torque, Body* body, double kick, std::int32_t lo, std::int32_t hi);
 #endif
 
 }  // namespace grains::pair_loop

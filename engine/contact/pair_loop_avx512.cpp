@@ -1,7 +1,7 @@
 // AVX-512 pair kernel: the Hookean contact law of hookean_contact.hpp on 8 pairs at a time.
 // Compiled with -mavx512f -mavx512dq -mavx512vl -ffp-contract=off and called only when the CPU
 // has those (core/simd.cpp checks). Everything here is in an anonymous namespace except the
-// four entry points, so no inline code compiled for AVX-512 can leak into portable callers.
+// entry points, so no inline code compiled for AVX-512 can leak into portable callers.
 //
 // Two passes per block of 256 listed pairs. The screen reads only the first half of each
 // record (x, y, z, r), takes the minimum image and the distance, zeroes the springs of the pairs
@@ -501,6 +501,34 @@ std::size_t run(const Params& P, const Range& R, Accum& A) {
 }
 
 }  // namespace
+
+void avx512_write_out(Wrench* w, Vec3* force, Vec3* torque, Body* body, double kick, std::int32_t lo, std::int32_t hi) {
+  const __m512d zero = _mm512_setzero_pd();
+  if (kick == 0) {
+    for (std::int32_t m = lo; m < hi; ++m) {
+      const __m512d row = _mm512_load_pd(&w[m].fx);  // [F 0 T 0]
+      _mm256_mask_storeu_pd(&force[m].x, 0x7, _mm512_castpd512_pd256(row));
+      _mm256_mask_storeu_pd(&torque[m].x, 0x7, _mm512_extractf64x4_pd(row, 1));
+      _mm512_store_pd(&w[m].fx, zero);
+    }
+    return;
+  }
+  // One particle per register, as the integrator's AVX-512 kick: [T | F] times [h/I | h/m].
+  const __m512d h = _mm512_set1_pd(kick);
+  const __m512i spread = _mm512_setr_epi64(4, 4, 4, 4, 3, 3, 3, 3);
+  for (std::int32_t m = lo; m < hi; ++m) {
+    const __m512d row = _mm512_load_pd(&w[m].fx);  // [F 0 T 0]
+    _mm256_mask_storeu_pd(&force[m].x, 0x7, _mm512_castpd512_pd256(row));
+    _mm256_mask_storeu_pd(&torque[m].x, 0x7, _mm512_extractf64x4_pd(row, 1));
+    _mm512_store_pd(&w[m].fx, zero);
+    double* rec = &body[m].x;
+    __m512d r0 = _mm512_load_pd(rec), r1 = _mm512_load_pd(rec + 8);
+    const __m512d k = _mm512_permutexvar_pd(spread, mul(h, r1));  // [h/I x4 | h/m x4]
+    const __m512d dv = mul(k, _mm512_shuffle_f64x2(row, row, 0x4E));  // [h/I T . | h/m F .]
+    _mm512_store_pd(rec, _mm512_mask_add_pd(r0, 0x70, r0, dv));
+    _mm512_store_pd(rec + 8, _mm512_mask_add_pd(r1, 0x07, r1, dv));
+  }
+}
 
 std::size_t avx512_forces(const Params& p, const Range& r, Accum& a) { return run<false, false>(p, r, a); }
 std::size_t avx512_forces_stress(const Params& p, const Range& r, Accum& a) { return run<true, false>(p, r, a); }
