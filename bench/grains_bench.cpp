@@ -9,10 +9,11 @@
 //       accumulated and a full sample (stress, kinetic stress, z, energy) taken every K steps
 //       (default: every 0.01 strain, as a run samples). One JSON line per repeat.
 //   grains_bench breakdown SCENE STATE [--steps N] [--threads T]
-//       the cost of each part of a step measured alone on the loaded state: pair forces,
-//       neighbour build (and how often the run rebuilds), integration, a sample.
+//       the cost of each part of a step measured alone on the loaded state: pair forces (with
+//       the stress, with the second half kick), neighbour build (and how often the run
+//       rebuilds), integration, a sample.
 //
-// GRAINS_SIMD=scalar|avx512 in the environment picks the pair loop (ContactForces).
+// GRAINS_SIMD=scalar|avx512 in the environment picks the pair loop and integrator (core/simd.hpp).
 #include <sys/resource.h>
 
 #include <chrono>
