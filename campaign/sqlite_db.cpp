@@ -2,7 +2,9 @@
 
 #include <sqlite3.h>
 
+#include <chrono>
 #include <cmath>
+#include <thread>
 #include <stdexcept>
 
 namespace grains::campaign {
@@ -132,6 +134,33 @@ std::int64_t Database::scalar_integer(std::string_view sql) {
 }
 
 int Database::changes() const { return sqlite3_changes(db_); }
+
+std::string Database::set_journal_mode_wal(double max_seconds) {
+  // Switching to WAL needs an exclusive lock, and SQLite answers SQLITE_BUSY at once, without
+  // its busy handler, when another connection is opening the same new file (deadlock
+  // avoidance): so retry here, for as long as the busy timeout would have waited.
+  const auto start = std::chrono::steady_clock::now();
+  for (;;) {
+    sqlite3_stmt* st = nullptr;
+    int rc = sqlite3_prepare_v2(db_, "PRAGMA journal_mode=WAL", -1, &st, nullptr);
+    std::string mode;
+    if (rc == SQLITE_OK) {
+      rc = sqlite3_step(st);
+      if (rc == SQLITE_ROW) {
+        const unsigned char* t = sqlite3_column_text(st, 0);
+        mode = t ? reinterpret_cast<const char*>(t) : "";
+        rc = SQLITE_OK;
+      }
+    }
+    sqlite3_finalize(st);
+    if (rc == SQLITE_OK) return mode;
+    const int primary = rc & 0xff;
+    const double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if ((primary != SQLITE_BUSY && primary != SQLITE_LOCKED) || waited > max_seconds)
+      throw_sqlite(db_, "step \"PRAGMA journal_mode=WAL\"");
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+}
 
 Transaction::Transaction(Database& db, bool immediate) : db_(db) { db_.exec(immediate ? "BEGIN IMMEDIATE" : "BEGIN"); }
 

@@ -65,6 +65,9 @@ class Database {
   Statement prepare(std::string_view sql) { return Statement(db_, sql); }
   // The first column of the first row, or nullopt.
   std::optional<std::string> scalar_text(std::string_view sql);
+  // PRAGMA journal_mode=WAL, retried while another connection holds the file; the mode SQLite
+  // ended in ("wal", or the old mode where the file system cannot do WAL).
+  std::string set_journal_mode_wal(double max_seconds = 60);
   std::int64_t scalar_integer(std::string_view sql);
   int changes() const;
   sqlite3* handle() { return db_; }

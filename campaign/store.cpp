@@ -103,7 +103,7 @@ Store::Store(const std::string& path, Access access)
   if (access == Access::Write) {
     // WAL lets readers (status, query) work while the campaign writes; some file systems
     // (network mounts) cannot do it, and SQLite then keeps its rollback journal.
-    const std::string mode = db_.scalar_text("PRAGMA journal_mode=WAL").value_or("");
+    const std::string mode = db_.set_journal_mode_wal();
     if (mode == "wal") db_.exec("PRAGMA synchronous=NORMAL");
     db_.exec("PRAGMA foreign_keys=ON");
     create_schema();
@@ -114,7 +114,9 @@ Store::Store(const std::string& path, Access access)
 }
 
 void Store::create_schema() {
-  Transaction tx(db_);
+  // IMMEDIATE: the write lock up front, so that two processes creating one store wait for each
+  // other (a deferred transaction that upgrades later is answered SQLITE_BUSY without waiting).
+  Transaction tx(db_, true);
   db_.exec(kStoreSchemaSql);
   const auto version = db_.scalar_text("SELECT value FROM meta WHERE key = 'schema_version'");
   if (!version) {

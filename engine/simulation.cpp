@@ -86,7 +86,9 @@ bool Simulation::compute_forces(bool with_stress, double kick) {
     particle_stress_->contact_forces(particles_, box_, neighbors_, law_, scene_.run.dt, stats_);
     with_stress = true;
   } else {
-    kicked = kick != 0 && !lubrication_;
+    // With several threads the fused write-out is slower than a separate kick pass (measured:
+    // N = 2000, 2 threads, 70 against 41 + 3 us), so it is a one-thread optimisation.
+    kicked = kick != 0 && !lubrication_ && threads_ == 1;
     contact_forces_.compute(particles_, box_, neighbors_, law_, scene_.run.dt, threads_, with_stress, stats_,
                             kicked ? kick : 0.0);
   }
