@@ -11,6 +11,7 @@
 #include <string>
 
 #include "core/error.hpp"
+#include "integrate/velocity_verlet.hpp"
 
 namespace grains {
 
@@ -230,14 +231,7 @@ void ContactForces::run(ParticleState& p, const LeesEdwardsBox& box, NeighborLis
         force[m] = f;
         torque[m] = t;
         w[m] = Wrench{};
-        Body& b = body[m];  // as kick_one in integrate/velocity_verlet.cpp
-        const double hm = kick * b.inv_mass, hw = kick * b.inv_inertia;
-        b.vx += hm * f.x;
-        b.vy += hm * f.y;
-        b.vz += hm * f.z;
-        b.wx += hw * t.x;
-        b.wy += hw * t.y;
-        b.wz += hw * t.z;
+        kick_one(body[m], f, t, kick);
       }
       return;
     }

@@ -10,16 +10,6 @@
 namespace grains {
 
 namespace {
-inline void kick_one(Body& b, const Vec3& f, const Vec3& t, double h) {
-  const double hm = h * b.inv_mass, hi = h * b.inv_inertia;
-  b.vx += hm * f.x;
-  b.vy += hm * f.y;
-  b.vz += hm * f.z;
-  b.wx += hi * t.x;
-  b.wy += hi * t.y;
-  b.wz += hi * t.z;
-}
-
 // Moves one particle; false when it is no longer finite. d2: its squared non-affine displacement.
 inline bool drift_one(Body& q, Vec3& disp, const LeesEdwardsBox& box, double gdot, double dt, double& d2) {
   disp.x += (q.vx - gdot * q.y) * dt;

@@ -8,6 +8,18 @@
 
 namespace grains {
 
+// One particle's half kick: v += h F/m, w += h T/I (the operations every kick path repeats, in
+// this order, so that all of them give the same bits).
+inline void kick_one(Body& b, const Vec3& f, const Vec3& t, double h) {
+  const double hm = h * b.inv_mass, hi = h * b.inv_inertia;
+  b.vx += hm * f.x;
+  b.vy += hm * f.y;
+  b.vz += hm * f.z;
+  b.wx += hi * t.x;
+  b.wy += hi * t.y;
+  b.wz += hi * t.z;
+}
+
 struct DriftResult {
   double max_displacement = 0;  // largest non-affine displacement since the neighbour build
   bool finite = true;           // false when a position or velocity became NaN/inf
