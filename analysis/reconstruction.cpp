@@ -36,44 +36,42 @@ Value interpolate(const Value& a, const Value& b, double t, double sig_t) {
 
 }  // namespace
 
-std::vector<FixedStressCurve> fixed_stress_curves(const std::vector<StatePoint>& points) {
-  std::vector<FixedStressCurve> out;
+namespace {
+// The fixed-normal-stress points grouped by one set value key(p) (equal to 1e-6 relative), kept
+// in the group's member `value`; each group sorted by `order`, the groups by their value.
+template <class Group, class Key, class Order>
+std::vector<Group> group_fixed_normal_stress(const std::vector<StatePoint>& points, double Group::*value, Key key,
+                                             Order order) {
+  std::vector<Group> out;
   for (const StatePoint& p : points) {
     if (p.protocol != "fixed_normal_stress") continue;
-    auto it = std::find_if(out.begin(), out.end(), [&](const FixedStressCurve& c) {
-      return std::fabs(c.sigma_yy - p.set_sigma_yy) <= 1e-6 * std::fabs(p.set_sigma_yy);
-    });
+    const double k = key(p);
+    auto it = std::find_if(out.begin(), out.end(),
+                           [&](const Group& g) { return std::fabs(g.*value - k) <= 1e-6 * std::fabs(k); });
     if (it == out.end()) {
-      out.push_back({p.set_sigma_yy, {}});
+      Group g{};
+      g.*value = k;
+      out.push_back(g);
       it = out.end() - 1;
     }
     it->points.push_back(p);
   }
-  for (FixedStressCurve& c : out)
-    std::sort(c.points.begin(), c.points.end(),
-              [](const StatePoint& a, const StatePoint& b) { return a.set_shear_rate < b.set_shear_rate; });
-  std::sort(out.begin(), out.end(), [](const FixedStressCurve& a, const FixedStressCurve& b) { return a.sigma_yy < b.sigma_yy; });
+  for (Group& g : out) std::sort(g.points.begin(), g.points.end(), order);
+  std::sort(out.begin(), out.end(), [value](const Group& a, const Group& b) { return a.*value < b.*value; });
   return out;
+}
+}  // namespace
+
+std::vector<FixedStressCurve> fixed_stress_curves(const std::vector<StatePoint>& points) {
+  return group_fixed_normal_stress<FixedStressCurve>(
+      points, &FixedStressCurve::sigma_yy, [](const StatePoint& p) { return p.set_sigma_yy; },
+      [](const StatePoint& a, const StatePoint& b) { return a.set_shear_rate < b.set_shear_rate; });
 }
 
 std::vector<FixedRateLine> fixed_rate_lines(const std::vector<StatePoint>& points) {
-  std::vector<FixedRateLine> out;
-  for (const StatePoint& p : points) {
-    if (p.protocol != "fixed_normal_stress") continue;
-    auto it = std::find_if(out.begin(), out.end(), [&](const FixedRateLine& c) {
-      return std::fabs(c.shear_rate - p.set_shear_rate) <= 1e-6 * std::fabs(p.set_shear_rate);
-    });
-    if (it == out.end()) {
-      out.push_back({p.set_shear_rate, {}});
-      it = out.end() - 1;
-    }
-    it->points.push_back(p);
-  }
-  for (FixedRateLine& l : out)
-    std::sort(l.points.begin(), l.points.end(),
-              [](const StatePoint& a, const StatePoint& b) { return a.inertial_number.mean < b.inertial_number.mean; });
-  std::sort(out.begin(), out.end(), [](const FixedRateLine& a, const FixedRateLine& b) { return a.shear_rate < b.shear_rate; });
-  return out;
+  return group_fixed_normal_stress<FixedRateLine>(
+      points, &FixedRateLine::shear_rate, [](const StatePoint& p) { return p.set_shear_rate; },
+      [](const StatePoint& a, const StatePoint& b) { return a.inertial_number.mean < b.inertial_number.mean; });
 }
 
 std::vector<FixedVolumeCurve> reconstruct_fixed_volume(const std::vector<FixedStressCurve>& curves,
