@@ -6,6 +6,7 @@ add_library(grains_engine
   neighbor/neighbor_list.cpp
   contact/contact_forces.cpp
   lubrication/squeeze_lubrication.cpp
+  lubrication/tangential_lubrication.cpp
   integrate/velocity_verlet.cpp
   observables/stress.cpp
   observables/contact_number.cpp

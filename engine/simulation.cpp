@@ -31,7 +31,9 @@ Simulation::Simulation(const Scene& scene)
                             : LubricationParams::Preconditioner::BlockJacobi;
     lp.tolerance = scene.lubrication->tolerance;
     lp.stokes_drag = scene.lubrication->stokes_drag;
+    lp.log_terms = scene.lubrication->log_terms;
     lubrication_ = std::make_unique<SqueezeLubrication>(lp);
+    if (lp.log_terms) tangential_ = std::make_unique<TangentialLubrication>(lp);
   }
   if (scene.observables.energy_balance) audit_ = std::make_unique<EnergyAudit>();
   if (scene.observables.profiles) particle_stress_ = std::make_unique<ParticleStress>();
@@ -94,6 +96,7 @@ bool Simulation::compute_forces(bool with_stress, double kick) {
   }
   if (lubrication_ && lubrication_->params().scheme == LubricationParams::Scheme::Explicit) {
     lubrication_->add_forces(particles_, box_, neighbors_, with_stress, lub_stats_);
+    if (tangential_) tangential_->add_forces(particles_, box_, neighbors_, with_stress, lub_stats_);
     if (audit_) audit_->add_lubrication_dissipation(lub_stats_.dissipation * scene_.run.dt);
   }
   stress_valid_ = with_stress;
@@ -137,7 +140,19 @@ void Simulation::lubricate(double h, bool with_stress, double kicked) {
   if (!lubrication_) return;
   switch (lubrication_->params().scheme) {
     case LubricationParams::Scheme::Implicit:
+      // The log-order tangential/rotational terms first (a Lie split of two backward-Euler
+      // solves): the stiff squeeze solve last, so that the drift moves with velocities in its
+      // balance (the other order lets the tangential solve's change of the normal relative
+      // velocities through undamped for one drift).
+      if (tangential_) {
+        tangential_stats_ = LubricationStepStats{};
+        tangential_->implicit_update(particles_, box_, neighbors_, h, with_stress, tangential_stats_);
+      }
       lubrication_->implicit_update(particles_, box_, neighbors_, h, with_stress, lub_stats_, kicked);
+      if (tangential_) {
+        for (int c = 0; c < 9; ++c) lub_stats_.virial[c] += tangential_stats_.virial[c];
+        lub_stats_.dissipation += tangential_stats_.dissipation;
+      }
       break;
     case LubricationParams::Scheme::Explicit:
       return;  // part of compute_forces

@@ -11,6 +11,7 @@
 #include "contact/hookean_contact.hpp"
 #include "io/binary_io.hpp"
 #include "lubrication/squeeze_lubrication.hpp"
+#include "lubrication/tangential_lubrication.hpp"
 #include "neighbor/neighbor_list.hpp"
 #include "observables/contact_number.hpp"
 #include "observables/energy_audit.hpp"
@@ -100,6 +101,12 @@ class Simulation {
                ? static_cast<double>(lubrication_->total_iterations()) / static_cast<double>(lubrication_->solves())
                : 0.0;
   }
+  // The same for the tangential/rotational solve of the log-order terms (0: none).
+  double mean_tangential_lubrication_iterations() const {
+    return tangential_ && tangential_->solves() > 0
+               ? static_cast<double>(tangential_->total_iterations()) / static_cast<double>(tangential_->solves())
+               : 0.0;
+  }
   double solid_volume() const { return solid_volume_; }
 
   // Everything the next step depends on, for checkpoints: a restored simulation continues
@@ -127,11 +134,13 @@ class Simulation {
   ContactCounter contact_counter_;
   std::unique_ptr<Protocol> protocol_;
   std::unique_ptr<SqueezeLubrication> lubrication_;  // null for a dry scene
+  std::unique_ptr<TangentialLubrication> tangential_;  // null unless lubrication.log_terms
   std::unique_ptr<EnergyAudit> audit_;               // null unless the scene asks
   std::unique_ptr<ParticleStress> particle_stress_;  // null unless the scene asks for profiles
   bool particle_stress_requested_ = false, particle_stress_valid_ = false;
   ContactStepStats stats_;
   LubricationStepStats lub_stats_;
+  LubricationStepStats tangential_stats_;  // the log-order solve's share, folded into lub_stats_
   bool stress_valid_ = false;
   long step_ = 0;
   double time_ = 0, strain_ = 0;

@@ -4,11 +4,15 @@
 #include <cmath>
 #include <numbers>
 
+#include "lubrication/log_order_terms.hpp"
+
 namespace grains {
 
 double SqueezeLubrication::coefficient(double ri, double rj, double h) const {
   const double a = ri * rj / (ri + rj);
-  return 6.0 * std::numbers::pi * p_.viscosity * a * a / std::max(h, p_.h_min);
+  const double gap = std::max(h, p_.h_min);
+  const double c = 6.0 * std::numbers::pi * p_.viscosity * a * a / gap;
+  return p_.log_terms ? c + log_order_coefficients(p_.viscosity, ri, rj, gap).normal : c;
 }
 
 double SqueezeLubrication::explicit_time_step_limit(const LubricationParams& p, double r_min, double density) {

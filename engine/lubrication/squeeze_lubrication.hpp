@@ -45,6 +45,9 @@ struct LubricationParams {
   double tolerance = 1e-2;  // implicit solve: residual, relative to that of the unlubricated velocities
   int max_iterations = 500;
   bool stokes_drag = false;
+  // The log-order terms (log_order_terms.hpp): the normal one joins the squeeze coefficient,
+  // the tangential and rotational ones are TangentialLubrication's.
+  bool log_terms = false;
 };
 
 struct LubricationStepStats {

@@ -231,11 +231,15 @@ void Runner::write_checkpoint() {
 nlohmann::json Runner::summary() const {
   const double viscosity = scene_.lubrication ? scene_.lubrication->viscosity : 0.0;
   nlohmann::json out = steady_state_json(samples_, scene_.run.sample_every_strain, viscosity);
-  if (sim_.wet())
+  if (sim_.wet()) {
     out["lubrication"] = {{"scheme", scene_.lubrication->scheme},
+                          {"log_terms", scene_.lubrication->log_terms},
                           {"pairs_last_step", sim_.last_lubrication_stats().pairs},
                           {"solver_iterations_last_step", sim_.last_lubrication_stats().iterations},
                           {"solver_iterations_mean", sim_.mean_lubrication_iterations()}};
+    if (scene_.lubrication->log_terms && scene_.lubrication->scheme == "implicit")
+      out["lubrication"]["tangential_solver_iterations_mean"] = sim_.mean_tangential_lubrication_iterations();
+  }
   out["outcome"] = outcome_name(outcome_);
   out["warnings"] = scene_warnings(scene_);
   double max_overlap = 0;

@@ -8,6 +8,7 @@
 
 #include "contact/hookean_contact.hpp"
 #include "core/error.hpp"
+#include "lubrication/tangential_lubrication.hpp"
 #include "scene/schema_validator.hpp"
 
 namespace grains {
@@ -64,6 +65,13 @@ TimeStepLimits contact_time_step_limits(const Scene& s) {
 double explicit_lubrication_time_step_limit(const Scene& s) {
   if (!s.lubrication) return INFINITY;
   const double r = s.min_radius();
+  if (s.lubrication->log_terms) {
+    // The whole pair resistance (squeeze, normal log term, tangential and rotational terms).
+    LubricationParams p;
+    p.viscosity = s.lubrication->viscosity;
+    p.h_min = s.lubrication->h_min;
+    return TangentialLubrication::explicit_time_step_limit(p, r, s.particles.density);
+  }
   const double m = s.particles.density * 4.0 / 3.0 * std::numbers::pi * r * r * r;
   const double a = 0.5 * r;
   const double kappa = 6.0 * std::numbers::pi * s.lubrication->viscosity * a * a;
@@ -242,6 +250,7 @@ Scene load_scene(const nlohmann::json& input) {
     l.preconditioner = jl["preconditioner"].get<std::string>();
     l.tolerance = jl["tolerance"].get<double>();
     l.stokes_drag = jl["stokes_drag"].get<bool>();
+    l.log_terms = jl["log_terms"].get<bool>();
     check(l.h_min < l.h_max, "scene.lubrication.h_min",
           "got " + fmt(l.h_min) + "; allowed: below h_max = " + fmt(l.h_max));
     check(l.h_max < s.run.skin, "scene.lubrication.h_max",
@@ -298,7 +307,10 @@ Scene load_scene(const nlohmann::json& input) {
     const double limit = explicit_lubrication_time_step_limit(s);
     check(s.run.dt < limit, "scene.run.dt",
           "got " + fmt(s.run.dt) + ", at or above the stability limit " + fmt(limit) +
-              " of explicit lubrication (2 m_eff h_min / kappa for the smallest pair); allowed: dt < " + fmt(limit) +
+              " of explicit lubrication (" +
+              (s.lubrication->log_terms ? std::string("2 / the largest rate of the smallest pair's resistance with the log terms")
+                                        : std::string("2 m_eff h_min / kappa for the smallest pair")) +
+              "); allowed: dt < " + fmt(limit) +
               ", or lubrication.scheme \"implicit\"");
   }
 

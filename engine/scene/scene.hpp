@@ -63,6 +63,7 @@ struct Scene {
     std::string preconditioner = "block_jacobi";   // block_jacobi | gauss_seidel
     double tolerance = 1e-2;
     bool stokes_drag = false;
+    bool log_terms = false;  // the log-order normal, tangential and rotational terms
   };
   std::optional<Lubrication> lubrication;  // absent: dry
 
