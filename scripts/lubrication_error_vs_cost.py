@@ -11,10 +11,14 @@ preconditioned solve per half kick at tolerance 1e-3, the defaults before issue 
 --implicit-only reruns the implicit rows and keeps the explicit rows of the existing CSV (the
 explicit scheme's code did not change).
 
+--log-terms: the same comparison with the optional log-order tangential/rotational terms on
+(rows "implicit log", "explicit log") and off, at phi = 0.58, eta = 1; writes
+results/lubrication/log_terms.csv.
+
 --scaling: wet/dry cost at N = 500, 2000, 8000 (phi = 0.58, gdot_d = 0.01, eta = 1), dry and wet
 runs back to back, median steps/s of --repeats runs each; run it pinned: taskset -c 0.
 
-usage: scripts/lubrication_error_vs_cost.py [--grains build/app/grains] [--quick] [--implicit-only]
+usage: scripts/lubrication_error_vs_cost.py [--grains build/app/grains] [--quick] [--implicit-only] [--log-terms]
        taskset -c 0 scripts/lubrication_error_vs_cost.py --scaling [--repeats 3]"""
 import argparse, copy, csv, json, os, statistics, subprocess, sys
 
@@ -45,12 +49,21 @@ CASES = [  # (label, protocol, viscosity, schemes)
      IMPLICIT[:4] + [("explicit", 2e-4)]),
 ]
 
+# --log-terms: the optional log-order terms on and off, both schemes.
+LOG_CASES = [
+    ("phi 0.58 eta 1", {"type": "fixed_volume", "phi": 0.58, "shear_rate": 0.01}, 1.0,
+     [("implicit log", 0.01), ("implicit log", 0.005), ("explicit log", 2e-4), ("implicit", 0.01),
+      ("explicit", 2e-4)]),
+]
+
 
 def lubrication_block(scheme, eta):
     """The scene's lubrication object for a row's scheme label."""
     block = {'viscosity': eta, 'scheme': scheme.split()[0]}
     if scheme.endswith('previous'):
         block.update(PREVIOUS)
+    if scheme.endswith('log'):
+        block['log_terms'] = True
     return block
 
 
@@ -123,11 +136,13 @@ def main():
     ap.add_argument('--repeats', type=int, default=3, help='--scaling: runs of each kind (medians)')
     ap.add_argument('--implicit-only', action='store_true',
                     help='rerun the implicit rows only, keep the explicit rows of the existing CSV')
+    ap.add_argument('--log-terms', action='store_true',
+                    help='the log-order terms on and off (results/lubrication/log_terms.csv)')
     a = ap.parse_args()
     if a.scaling:
         scaling(a.grains, a.work, a.repeats)
         return
-    csv_path = os.path.join(ROOT, 'results', 'lubrication', 'error_vs_cost.csv')
+    csv_path = os.path.join(ROOT, 'results', 'lubrication', 'log_terms.csv' if a.log_terms else 'error_vs_cost.csv')
     kept = {}
     if a.implicit_only:
         with open(csv_path) as f:
@@ -137,7 +152,7 @@ def main():
                                                             float(v) if v not in ('', None) else v)
                                                          for k, v in r.items()}
     rows = []
-    for label, proto, eta, schemes in CASES:
+    for label, proto, eta, schemes in (LOG_CASES if a.log_terms else CASES):
         for scheme, dt in schemes:
             if a.implicit_only and scheme == 'explicit':
                 if (label, dt) in kept:
