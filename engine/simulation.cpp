@@ -177,8 +177,9 @@ void Simulation::step(bool with_stress) {
   const bool implicit = lubrication_ && lubrication_->params().scheme == LubricationParams::Scheme::Implicit;
   const bool once = implicit && lubrication_->params().split == LubricationParams::Split::OncePerStep;
   const bool fused_kick = !lubrication_;
+  const std::int32_t* rows = contact_forces_.thread_rows(particles_.size(), threads_);
   if (!fused_kick) {
-    kick(particles_, 0.5 * dt, threads_);
+    kick(particles_, 0.5 * dt, threads_, default_simd_path(), rows);
     if (once)
       lubricate(dt, stress, dt);
     else
@@ -186,8 +187,8 @@ void Simulation::step(bool with_stress) {
   }
   box_.advance(dt);
   neighbors_.add_strain(box_.shear_rate * dt);
-  const DriftResult dr = fused_kick ? kick_drift(particles_, box_, 0.5 * dt, dt, threads_)
-                                    : drift(particles_, box_, dt, threads_);
+  const DriftResult dr = fused_kick ? kick_drift(particles_, box_, 0.5 * dt, dt, threads_, default_simd_path(), rows)
+                                    : drift(particles_, box_, dt, threads_, default_simd_path(), rows);
   ++step_;
   time_ += dt;
   strain_ += box_.shear_rate * dt;
@@ -195,7 +196,8 @@ void Simulation::step(bool with_stress) {
   if (!dr.finite) unstable("a position or velocity is no longer finite");
   if (neighbors_.needs_rebuild(dr.max_displacement, box_)) neighbors_.build(particles_, box_, threads_);
   // Dry scenes: the second half kick in the contact loop's last pass (the same bits).
-  if (!compute_forces(stress, fused_kick ? 0.5 * dt : 0.0)) kick(particles_, 0.5 * dt, threads_);
+  if (!compute_forces(stress, fused_kick ? 0.5 * dt : 0.0))
+    kick(particles_, 0.5 * dt, threads_, default_simd_path(), contact_forces_.thread_rows(particles_.size(), threads_));
   if (implicit && !once) lubricate(0.5 * dt, stress, 0.5 * dt);
   Tensor3 virial = stats_.virial;
   if (lubrication_)

@@ -295,6 +295,36 @@ TEST(Integration, FusedKickDriftIsKickThenDriftBitForBit) {
     EXPECT_EQ(ra.max_displacement, rb.max_displacement);
     EXPECT_EQ(ra.finite, rb.finite);
   }
+  // With the contact loop's thread ranges (the engine's partition with several threads) the
+  // same bits as with equal ranges and as with one thread.
+  for (int threads : {2, 3}) {
+    ContactForces g;
+    State c = st;
+    g.compute(c.p, c.box, c.list, HookeanContact::make(1, 0.5, 0.5), 0.01, threads, false, stats);
+    const std::int32_t* rows = g.thread_rows(c.p.size(), threads);
+    ASSERT_NE(rows, nullptr);
+    EXPECT_EQ(rows[0], 0);
+    EXPECT_EQ(rows[threads], static_cast<std::int32_t>(c.p.size()));
+    EXPECT_NE(rows[1], static_cast<std::int32_t>(c.p.size() / threads));  // unequal: pair counts, not particles
+    ParticleState a = st.p, b = st.p, one = st.p;
+    const DriftResult ra = kick_drift(a, st.box, 0.005, 0.01, threads, default_simd_path(), rows);
+    const DriftResult rb = kick_drift(b, st.box, 0.005, 0.01, threads);
+    const DriftResult r1 = kick_drift(one, st.box, 0.005, 0.01, 1);
+    EXPECT_EQ(std::memcmp(a.body.data(), b.body.data(), a.size() * sizeof(Body)), 0);
+    EXPECT_EQ(std::memcmp(a.body.data(), one.body.data(), a.size() * sizeof(Body)), 0);
+    EXPECT_TRUE(same_bits(a.displacement, one.displacement));
+    EXPECT_EQ(ra.max_displacement, rb.max_displacement);
+    EXPECT_EQ(ra.max_displacement, r1.max_displacement);
+    for (SimdPath path : {SimdPath::Scalar, default_simd_path()}) {
+      ParticleState k = st.p, k1 = st.p;
+      kick(k, 0.005, threads, path, rows);
+      kick(k1, 0.005, 1, path);
+      EXPECT_EQ(std::memcmp(k.body.data(), k1.body.data(), k.size() * sizeof(Body)), 0);
+      const DriftResult d = drift(k, st.box, 0.01, threads, path, rows), d1 = drift(k1, st.box, 0.01, 1, path);
+      EXPECT_EQ(std::memcmp(k.body.data(), k1.body.data(), k.size() * sizeof(Body)), 0);
+      EXPECT_EQ(d.max_displacement, d1.max_displacement);
+    }
+  }
 }
 
 TEST(Integration, Avx512AndScalarLoopsAreTheSameBitForBit) {

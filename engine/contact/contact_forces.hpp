@@ -54,6 +54,13 @@ class ContactForces {
                const HookeanContact& law, double dt, int threads, bool with_stress,
                ContactStepStats& stats, double kick = 0);
 
+  // The particle ranges of the threads of the last call (threads + 1 bounds), for the
+  // integrator to move each thread's own particles; null with one thread or before a call
+  // for these n and threads.
+  const std::int32_t* thread_rows(std::size_t n, int threads) const {
+    return threads > 1 && plan_threads_ == threads && plan_n_ == n ? row_.data() : nullptr;
+  }
+
   PairKernel kernel() const { return kernel_; }
   // Throws InputError when asked for AVX-512 on a CPU without it.
   void set_kernel(PairKernel k);

@@ -27,18 +27,22 @@ struct DriftResult {
 
 // Each function has a portable loop and an AVX-512 one (one particle per register, the same
 // operations: the same bits); `path` picks, by default as GRAINS_SIMD says (core/simd.hpp).
+// With several threads, `rows` (threads + 1 increasing bounds, or null for equal ranges) gives
+// each thread its particles: the contact loop's ranges (ContactForces::thread_rows), so that a
+// thread moves the particles whose forces it writes out and their records stay in its cache.
 
 // v += F/m * h, w += T/I * h
-void kick(ParticleState& p, double h, int threads, SimdPath path = default_simd_path());
+void kick(ParticleState& p, double h, int threads, SimdPath path = default_simd_path(),
+          const std::int32_t* rows = nullptr);
 
 // x += v dt, wraps through the Lees-Edwards boundaries (the box offset must already be at
 // t + dt), and accumulates the displacement relative to the affine flow u = shear_rate * y.
 DriftResult drift(ParticleState& p, const LeesEdwardsBox& box, double dt, int threads,
-                  SimdPath path = default_simd_path());
+                  SimdPath path = default_simd_path(), const std::int32_t* rows = nullptr);
 
 // kick(p, h) then drift(p, box, dt) in one pass over the particles: the same operations in the
 // same order, so the same bits, with the particle records read once instead of twice.
 DriftResult kick_drift(ParticleState& p, const LeesEdwardsBox& box, double h, double dt, int threads,
-                       SimdPath path = default_simd_path());
+                       SimdPath path = default_simd_path(), const std::int32_t* rows = nullptr);
 
 }  // namespace grains
