@@ -264,14 +264,16 @@ def main():
                     res.setdefault((n, threads), []).append(b.grains_time(*sweep[n], n_steps, threads, "sweep"))
         log("%8s %8s %14s %14s %10s %14s %14s" % ("N", "L_y", "ns/p-step 1t", "ns/p-step 2t", "speed-up",
                                                   "RSS/N [B] 1t", "vs N=2000"))
-        base = None
         for n in sizes:
             one = med([d["ns_per_particle_step"] for d in res[(n, 1)]])
             two = med([d["ns_per_particle_step"] for d in res[(n, 2)]])
             rss = med([d["rss_bytes_per_particle"] for d in res[(n, 1)]])
-            base = base or one
+            # Cost relative to N = 2000 within each repeat (the sizes of a repeat run one after
+            # another, minutes apart at most), then the median: load drift between repeats cancels.
+            rel = med([d["ns_per_particle_step"] / r["ns_per_particle_step"]
+                       for d, r in zip(res[(n, 1)], res[(sizes[0], 1)])])
             log("%8d %8.0f %14.1f %14.1f %10.2f %14.0f %14.2f" % (n, 29.7 * n / 2000.0, one, two, one / two, rss,
-                                                                  one / base))
+                                                                  rel))
             summary.append({"n": n, "ns_per_particle_step_1t": one, "ns_per_particle_step_2t": two,
                             "rss_bytes_per_particle": rss})
         big = sizes[-1]
