@@ -69,6 +69,9 @@ TEST(Checkpoint, RestartIsBitForBitForAWetScene) {
   l.viscosity = 1.0;
   s.lubrication = l;
   check_restart_is_bit_exact(s, 1000);
+  // With the log-order terms (a second solve, for velocities and spins).
+  s.lubrication->log_terms = true;
+  check_restart_is_bit_exact(s, 600);
 }
 
 TEST(Checkpoint, InterruptedRunResumesToTheSameSummary) {
