@@ -30,21 +30,7 @@ Vec3 random_unit(Random& rng) {
   }
 }
 
-// The pair's 12 x 12 resistance R (forces and torques = -R (v_i, v_j, w_i, w_j)) of the
-// tangential and rotational terms.
-Eigen::Matrix<double, 12, 12> resistance(const LogOrderCoefficients& c, const Vec3& n) {
-  Eigen::Matrix<double, 12, 12> r;
-  for (int k = 0; k < 12; ++k) {
-    double e[12] = {};
-    e[k] = 1;
-    const Vec3 u{e[0] - e[3], e[1] - e[4], e[2] - e[5]};
-    const LogOrderForces f = log_order_forces(c, n, u, {e[6], e[7], e[8]}, {e[9], e[10], e[11]});
-    const double col[12] = {f.f_i.x, f.f_i.y, f.f_i.z, -f.f_i.x, -f.f_i.y, -f.f_i.z,
-                            f.t_i.x, f.t_i.y, f.t_i.z, f.t_j.x,  f.t_j.y,  f.t_j.z};
-    for (int row = 0; row < 12; ++row) r(row, k) = -col[row];
-  }
-  return r;
-}
+Eigen::Matrix<double, 12, 12> resistance(const LogOrderCoefficients& c, const Vec3& n) { return pair_resistance(c, n); }
 }  // namespace
 
 TEST(LogOrderLubrication, PairResistanceIsSymmetricPositiveSemiDefinite) {

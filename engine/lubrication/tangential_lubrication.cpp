@@ -206,25 +206,28 @@ void TangentialLubrication::add_forces(ParticleState& p, const LeesEdwardsBox& b
   }
 }
 
-double TangentialLubrication::explicit_time_step_limit(const LubricationParams& p, double r_min, double density) {
-  // The pair along x at h_min: its resistance column by column from the force law, with the
-  // squeeze and normal log terms on the normal relative motion.
-  const double m = density * 4.0 / 3.0 * std::numbers::pi * r_min * r_min * r_min;
-  const double inertia = 0.4 * m * r_min * r_min;
-  const LogOrderCoefficients c = log_order_coefficients(p.viscosity, r_min, r_min, p.h_min);
-  const double a = 0.5 * r_min;
-  const double squeeze = 6.0 * std::numbers::pi * p.viscosity * a * a / p.h_min + c.normal;
-  const Vec3 n{1, 0, 0};
+Eigen::Matrix<double, 12, 12> pair_resistance(const LogOrderCoefficients& c, const Vec3& n, double normal) {
   Eigen::Matrix<double, 12, 12> r;
   for (int k = 0; k < 12; ++k) {
     double e[12] = {};
     e[k] = 1;
     const Vec3 u{e[0] - e[3], e[1] - e[4], e[2] - e[5]};
     const LogOrderForces f = log_order_forces(c, n, u, {e[6], e[7], e[8]}, {e[9], e[10], e[11]});
-    const Vec3 fi = f.f_i - squeeze * dot(n, u) * n;
+    const Vec3 fi = f.f_i - normal * dot(n, u) * n;
     const double col[12] = {fi.x, fi.y, fi.z, -fi.x, -fi.y, -fi.z, f.t_i.x, f.t_i.y, f.t_i.z, f.t_j.x, f.t_j.y, f.t_j.z};
     for (int row = 0; row < 12; ++row) r(row, k) = -col[row];
   }
+  return r;
+}
+
+double TangentialLubrication::explicit_time_step_limit(const LubricationParams& p, double r_min, double density) {
+  // The pair along x at h_min, with the squeeze and normal log terms on the normal relative motion.
+  const double m = density * 4.0 / 3.0 * std::numbers::pi * r_min * r_min * r_min;
+  const double inertia = 0.4 * m * r_min * r_min;
+  const LogOrderCoefficients c = log_order_coefficients(p.viscosity, r_min, r_min, p.h_min);
+  const double a = 0.5 * r_min;
+  const double squeeze = 6.0 * std::numbers::pi * p.viscosity * a * a / p.h_min + c.normal;
+  const Eigen::Matrix<double, 12, 12> r = pair_resistance(c, Vec3{1, 0, 0}, squeeze);
   Eigen::Matrix<double, 12, 1> s;
   for (int k = 0; k < 12; ++k) s(k) = 1.0 / std::sqrt(k < 6 ? m : inertia);
   const Eigen::Matrix<double, 12, 12> scaled = s.asDiagonal() * (0.5 * (r + r.transpose())) * s.asDiagonal();

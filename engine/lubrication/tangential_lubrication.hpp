@@ -12,6 +12,7 @@
 // Explicit scheme: the forces and torques at the current velocities, with its own stability
 // limit (explicit_time_step_limit). These terms are ~100x less stiff than the squeeze term
 // (L = ln(1/xi) ~ 7 against 1/xi ~ 10^3 at h_min), so the solve converges in a few iterations.
+#include <Eigen/Core>
 #include <cstdint>
 #include <vector>
 
@@ -19,6 +20,11 @@
 #include "lubrication/squeeze_lubrication.hpp"
 
 namespace grains {
+
+// A pair's 12 x 12 resistance R, forces and torques (F_i, F_j, T_i, T_j) = -R (v_i, v_j, w_i, w_j),
+// from log_order_forces, plus `normal` times n n on the normal relative velocity (the squeeze
+// coefficient, when wanted); n the unit vector from j to i.
+Eigen::Matrix<double, 12, 12> pair_resistance(const LogOrderCoefficients& c, const Vec3& n, double normal = 0);
 
 class TangentialLubrication {
  public:
