@@ -78,7 +78,7 @@ void Simulation::initialise() {
   compute_forces(true);
 }
 
-bool Simulation::compute_forces(bool with_stress, double kick) {
+bool Simulation::compute_forces(bool with_stress, double kick, bool kick_ahead) {
   bool kicked = false;
   if (audit_) {
     audit_->contact_forces(particles_, box_, neighbors_, law_, scene_.run.dt, stats_);
@@ -91,8 +91,9 @@ bool Simulation::compute_forces(bool with_stress, double kick) {
     // With several threads the fused write-out is slower than a separate kick pass (measured:
     // N = 2000, 2 threads, 70 against 41 + 3 us), so it is a one-thread optimisation.
     kicked = kick != 0 && !lubrication_ && threads_ == 1;
+    kicked_ahead_ = kicked && kick_ahead;
     contact_forces_.compute(particles_, box_, neighbors_, law_, scene_.run.dt, threads_, with_stress, stats_,
-                            kicked ? kick : 0.0);
+                            kicked ? kick : 0.0, kicked_ahead_ ? 2 : 1);
   }
   if (lubrication_ && lubrication_->params().scheme == LubricationParams::Scheme::Explicit) {
     lubrication_->add_forces(particles_, box_, neighbors_, with_stress, lub_stats_);
@@ -177,6 +178,9 @@ void Simulation::step(bool with_stress) {
   const bool implicit = lubrication_ && lubrication_->params().scheme == LubricationParams::Scheme::Implicit;
   const bool once = implicit && lubrication_->params().split == LubricationParams::Split::OncePerStep;
   const bool fused_kick = !lubrication_;
+  // The previous step's write-out may already have applied this step's first half kick.
+  const bool ahead = kicked_ahead_;
+  kicked_ahead_ = false;
   const std::int32_t* rows = contact_forces_.thread_rows(particles_.size(), threads_);
   if (!fused_kick) {
     kick(particles_, 0.5 * dt, threads_, default_simd_path(), rows);
@@ -187,16 +191,23 @@ void Simulation::step(bool with_stress) {
   }
   box_.advance(dt);
   neighbors_.add_strain(box_.shear_rate * dt);
-  const DriftResult dr = fused_kick ? kick_drift(particles_, box_, 0.5 * dt, dt, threads_, default_simd_path(), rows)
-                                    : drift(particles_, box_, dt, threads_, default_simd_path(), rows);
+  const DriftResult dr = fused_kick && !ahead
+                             ? kick_drift(particles_, box_, 0.5 * dt, dt, threads_, default_simd_path(), rows)
+                             : drift(particles_, box_, dt, threads_, default_simd_path(), rows);
   ++step_;
   time_ += dt;
   strain_ += box_.shear_rate * dt;
   if (lubrication_) lubrication_->invalidate_geometry();
   if (!dr.finite) unstable("a position or velocity is no longer finite");
   if (neighbors_.needs_rebuild(dr.max_displacement, box_)) neighbors_.build(particles_, box_, threads_);
-  // Dry scenes: the second half kick in the contact loop's last pass (the same bits).
-  if (!compute_forces(stress, fused_kick ? 0.5 * dt : 0.0))
+  // Dry scenes: the second half kick in the contact loop's last pass (the same bits). When
+  // nobody looks at the velocities between this step and the next (no sample, no audit, a
+  // protocol that changes nothing after the forces), the next step's first half kick is applied
+  // in the same pass, right after (the same operations as in its own pass: the same bits), and
+  // the next step only drifts.
+  const bool kick_ahead = kick_ahead_enabled_ && !stress && !audit_ && !particle_stress_requested_ &&
+                          !protocol_->changes_state();
+  if (!compute_forces(stress, fused_kick ? 0.5 * dt : 0.0, kick_ahead))
     kick(particles_, 0.5 * dt, threads_, default_simd_path(), contact_forces_.thread_rows(particles_.size(), threads_));
   if (implicit && !once) lubricate(0.5 * dt, stress, 0.5 * dt);
   Tensor3 virial = stats_.virial;
@@ -235,6 +246,7 @@ void Simulation::save_state(BinaryWriter& w) const {
   w.put(stats_.contacts);
   w.put(stats_.max_overlap_ratio);
   w.put(stress_valid_);
+  w.put(kicked_ahead_);
   w.put(lub_stats_);
   w.put(audit_ ? audit_->totals() : EnergyAudit::Totals{});
   w.put_string(protocol_->state().dump());
@@ -272,6 +284,7 @@ void Simulation::load_state(BinaryReader& r) {
   stats_.contacts = r.get<long>();
   stats_.max_overlap_ratio = r.get<double>();
   stress_valid_ = r.get<bool>();
+  kicked_ahead_ = r.get<bool>();
   lub_stats_ = r.get<LubricationStepStats>();
   const auto totals = r.get<EnergyAudit::Totals>();
   if (audit_) audit_->restore(totals);

@@ -91,6 +91,9 @@ class Simulation {
   // Per-particle stresses (scene observables.profiles): asked for the next step, they come with
   // its contact forces; null unless the last step computed them.
   void request_particle_stress() { particle_stress_requested_ = true; }
+  // Applying the next step's first half kick in this step's force pass when no one observes the
+  // velocities in between (on by default; the trajectory is the same to the bit either way).
+  void set_kick_ahead(bool on) { kick_ahead_enabled_ = on; }
   const std::vector<Tensor3>* particle_virial() const {
     return particle_stress_valid_ ? &particle_stress_->virial() : nullptr;
   }
@@ -121,7 +124,8 @@ class Simulation {
   void lubricate(double h, bool with_stress, double kicked);
   // Contact (and explicit lubrication) forces. kick != 0: a dry scene's half kick with them,
   // done in the contact loop's last pass when it can; returns whether it was.
-  bool compute_forces(bool with_stress, double kick = 0);
+  // kick_ahead: also the next step's first half kick, in the same pass.
+  bool compute_forces(bool with_stress, double kick = 0, bool kick_ahead = false);
   [[noreturn]] void unstable(const std::string& cause) const;
 
   Scene scene_;
@@ -142,6 +146,8 @@ class Simulation {
   LubricationStepStats lub_stats_;
   LubricationStepStats tangential_stats_;  // the log-order solve's share, folded into lub_stats_
   bool stress_valid_ = false;
+  bool kicked_ahead_ = false;       // the velocities already carry the next step's first half kick
+  bool kick_ahead_enabled_ = true;  // (off only in the test that compares both)
   long step_ = 0;
   double time_ = 0, strain_ = 0;
   double solid_volume_ = 0;

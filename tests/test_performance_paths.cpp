@@ -385,6 +385,34 @@ TEST(Integration, Avx512AndScalarLoopsAreTheSameBitForBit) {
   }
 }
 
+TEST(Integration, KickAheadGivesTheSameTrajectoryBitForBit) {
+  // Dry fixed-volume steps that are not sampled apply the next step's first half kick in the
+  // force pass; the trajectory, the samples and a restart must be those without it.
+  Scene s = packed_scene(300, 0.6, 1e-2, 9);
+  Simulation a(s), b(s);
+  b.set_kick_ahead(false);
+  a.prepare();
+  b.prepare();
+  for (int k = 0; k < 3000; ++k) {
+    const bool sample = k % 97 == 0;
+    a.step(sample);
+    b.step(sample);
+    if (sample) {
+      ASSERT_EQ(std::memcmp(a.particles().body.data(), b.particles().body.data(), a.particles().size() * sizeof(Body)), 0)
+          << "step " << k;
+      EXPECT_EQ(a.sample().kinetic.xy(), b.sample().kinetic.xy());
+    }
+  }
+  // After an unsampled step the velocities differ by the half kick applied ahead ...
+  a.step(false);
+  b.step(false);
+  EXPECT_NE(std::memcmp(a.particles().body.data(), b.particles().body.data(), a.particles().size() * sizeof(Body)), 0);
+  // ... and the next sampled step brings them together again.
+  a.step(true);
+  b.step(true);
+  EXPECT_EQ(std::memcmp(a.particles().body.data(), b.particles().body.data(), a.particles().size() * sizeof(Body)), 0);
+}
+
 TEST(Integration, KickInTheContactLoopIsComputeThenKickBitForBit) {
   // Dry steps apply the second half kick in the contact loop's last pass.
   const State st = sheared_state(300, 0.6, 0.5, 47);

@@ -103,11 +103,11 @@ void ContactForces::set_kernel(PairKernel k) {
 
 void ContactForces::compute(ParticleState& p, const LeesEdwardsBox& box, NeighborList& list,
                             const HookeanContact& law, double dt, int threads, bool with_stress,
-                            ContactStepStats& stats, double kick) {
+                            ContactStepStats& stats, double kick, int kicks) {
   if (with_stress)
-    run<true>(p, box, list, law, dt, threads, stats, kick);
+    run<true>(p, box, list, law, dt, threads, stats, kick, kicks);
   else
-    run<false>(p, box, list, law, dt, threads, stats, kick);
+    run<false>(p, box, list, law, dt, threads, stats, kick, kicks);
 }
 
 void ContactForces::plan(const NeighborList& list, std::size_t n, int nt) {
@@ -163,7 +163,7 @@ void ContactForces::plan(const NeighborList& list, std::size_t n, int nt) {
 template <bool kStress>
 void ContactForces::run(ParticleState& p, const LeesEdwardsBox& box, NeighborList& list,
                         const HookeanContact& law, double dt, int threads, ContactStepStats& stats,
-                        double kick) {
+                        double kick, int kicks) {
   const std::size_t n = p.size();
   const int nt = std::max(1, threads);
   plan(list, n, nt);
@@ -220,7 +220,7 @@ void ContactForces::run(ParticleState& p, const LeesEdwardsBox& box, NeighborLis
     }
 #if defined(GRAINS_HAVE_AVX512_KERNEL)
     if (vec) {
-      pair_loop::avx512_write_out(w, force, torque, p.body.data(), kick, lo, hi);
+      pair_loop::avx512_write_out(w, force, torque, p.body.data(), kick, lo, hi, kicks);
       return;
     }
 #endif
@@ -232,6 +232,7 @@ void ContactForces::run(ParticleState& p, const LeesEdwardsBox& box, NeighborLis
         torque[m] = t;
         w[m] = Wrench{};
         kick_one(body[m], f, t, kick);
+        if (kicks == 2) kick_one(body[m], f, t, kick);
       }
       return;
     }

@@ -50,9 +50,10 @@ class ContactForces {
   // Overwrites p.force and p.torque with the contact forces. With kick != 0 the pass that writes
   // them out also applies the half kick v += kick F/m, w += kick T/I with them (the operations
   // of integrate/velocity_verlet's kick(), the same bits): one pass over the particles less.
+  // kicks = 2 applies it twice in a row (the next step's first half kick too, as its own pass would).
   void compute(ParticleState& p, const LeesEdwardsBox& box, NeighborList& list,
                const HookeanContact& law, double dt, int threads, bool with_stress,
-               ContactStepStats& stats, double kick = 0);
+               ContactStepStats& stats, double kick = 0, int kicks = 1);
 
   // The particle ranges of the threads of the last call (threads + 1 bounds), for the
   // integrator to move each thread's own particles; null with one thread or before a call
@@ -74,7 +75,7 @@ class ContactForces {
  private:
   template <bool kStress>
   void run(ParticleState& p, const LeesEdwardsBox& box, NeighborList& list,
-           const HookeanContact& law, double dt, int threads, ContactStepStats& stats, double kick);
+           const HookeanContact& law, double dt, int threads, ContactStepStats& stats, double kick, int kicks);
   // Thread ranges and spill slots for this list and thread count (kept until either changes).
   void plan(const NeighborList& list, std::size_t n, int threads);
 

@@ -71,8 +71,10 @@ std::size_t avx512_forces_stress(const Params& p, const Range& r, Accum& a);
 std::size_t avx512_forces_spill(const Params& p, const Range& r, Accum& a);
 std::size_t avx512_forces_spill_stress(const Params& p, const Range& r, Accum& a);
 // Particles [lo, hi): force and torque out of the rows, rows cleared, and with kick != 0 the
-// half kick v += kick F/m, w += kick T/I (the integrator's kick_one, the same bits).
-void avx512_write_out(Wrench* w, Vec3* force, Vec3* torque, Body* body, double kick, std::int32_t lo, std::int32_t hi);
+// half kick v += kick F/m, w += kick T/I (the integrator's kick_one, the same bits), `kicks`
+// times in a row (2: this step's second half kick and the next step's first, as two passes).
+void avx512_write_out(Wrench* w, Vec3* force, Vec3* torque, Body* body, double kick, std::int32_t lo, std::int32_t hi,
+                      int kicks = 1);
 #endif
 
 }  // namespace grains::pair_loop

@@ -502,7 +502,8 @@ std::size_t run(const Params& P, const Range& R, Accum& A) {
 
 }  // namespace
 
-void avx512_write_out(Wrench* w, Vec3* force, Vec3* torque, Body* body, double kick, std::int32_t lo, std::int32_t hi) {
+void avx512_write_out(Wrench* w, Vec3* force, Vec3* torque, Body* body, double kick, std::int32_t lo, std::int32_t hi,
+                      int kicks) {
   const __m512d zero = _mm512_setzero_pd();
   if (kick == 0) {
     for (std::int32_t m = lo; m < hi; ++m) {
@@ -525,8 +526,14 @@ void avx512_write_out(Wrench* w, Vec3* force, Vec3* torque, Body* body, double k
     __m512d r0 = _mm512_load_pd(rec), r1 = _mm512_load_pd(rec + 8);
     const __m512d k = _mm512_permutexvar_pd(spread, mul(h, r1));  // [h/I x4 | h/m x4]
     const __m512d dv = mul(k, _mm512_shuffle_f64x2(row, row, 0x4E));  // [h/I T . | h/m F .]
-    _mm512_store_pd(rec, _mm512_mask_add_pd(r0, 0x70, r0, dv));
-    _mm512_store_pd(rec + 8, _mm512_mask_add_pd(r1, 0x07, r1, dv));
+    r0 = _mm512_mask_add_pd(r0, 0x70, r0, dv);
+    r1 = _mm512_mask_add_pd(r1, 0x07, r1, dv);
+    if (kicks == 2) {
+      r0 = _mm512_mask_add_pd(r0, 0x70, r0, dv);
+      r1 = _mm512_mask_add_pd(r1, 0x07, r1, dv);
+    }
+    _mm512_store_pd(rec, r0);
+    _mm512_store_pd(rec + 8, r1);
   }
 }
 

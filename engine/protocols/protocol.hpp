@@ -20,6 +20,9 @@ class Protocol {
   virtual ~Protocol() = default;
   virtual std::string name() const = 0;
   virtual bool needs_stress_every_step() const { return false; }
+  // Whether update() may change particles, the box's ly or its shear rate (then the engine
+  // does not apply the next step's first half kick ahead of it).
+  virtual bool changes_state() const { return true; }
   // Called once the shear starts.
   virtual void start(LeesEdwardsBox& box) = 0;
   // Called after the force evaluation of every step; stress is the pair stress of this step
