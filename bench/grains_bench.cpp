@@ -90,7 +90,7 @@ int prepare(const Args& a, const Scene& s) {
   const double t1 = now();
   const double dstrain = s.protocol.shear_rate * s.run.dt;
   const long steps = dstrain > 0 ? std::lround(a.strain / dstrain) : 0;
-  for (long k = 0; k < steps; ++k) sim.step(false);
+  for (long k = 0; k < steps; ++k) sim.step(false, false);
   sim.step(true);  // the saved state carries a stress
   BinaryWriter w;
   sim.save_state(w);
@@ -115,7 +115,7 @@ int time_steps(const Args& a, const Scene& s) {
     const double t0 = now();
     for (long k = 1; k <= a.steps; ++k) {
       const bool sample = k % every == 0;
-      sim.step(sample);
+      sim.step(sample, sample);  // as the runner: the state is looked at on sampled steps only
       if (sample) sxy += sim.sample().contact.xy();
     }
     const double dt = now() - t0;

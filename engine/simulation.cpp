@@ -161,7 +161,7 @@ void Simulation::lubricate(double h, bool with_stress, double kicked) {
   if (audit_) audit_->add_lubrication_dissipation(lub_stats_.dissipation);
 }
 
-void Simulation::step(bool with_stress) {
+void Simulation::step(bool with_stress, bool observed) {
   const double dt = scene_.run.dt;
   const bool protocol_stress = protocol_->needs_stress_every_step();
   const bool stress = with_stress || protocol_stress || audit_;
@@ -205,7 +205,7 @@ void Simulation::step(bool with_stress) {
   // protocol that changes nothing after the forces), the next step's first half kick is applied
   // in the same pass, right after (the same operations as in its own pass: the same bits), and
   // the next step only drifts.
-  const bool kick_ahead = kick_ahead_enabled_ && !stress && !audit_ && !particle_stress_requested_ &&
+  const bool kick_ahead = !observed && !stress && !audit_ && !particle_stress_requested_ &&
                           !protocol_->changes_state();
   if (!compute_forces(stress, fused_kick ? 0.5 * dt : 0.0, kick_ahead))
     kick(particles_, 0.5 * dt, threads_, default_simd_path(), contact_forces_.thread_rows(particles_.size(), threads_));

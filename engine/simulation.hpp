@@ -59,7 +59,11 @@ class Simulation {
   void start_from_state();
 
   // One time step; with_stress: accumulate the pair stress this step (for a sample).
-  void step(bool with_stress);
+  // observed = false: the caller does not look at the particles before the next step (it only
+  // steps on, or saves a checkpoint); then a dry fixed-volume step may apply the next step's
+  // first half kick already (the same bits in the end; the velocities in between are the
+  // leapfrog ones). The runner passes its sampling flag.
+  void step(bool with_stress, bool observed = true);
 
   // Observables of the current state; the pair stress is that of the last step, which must
   // have been run with_stress (or be the initial evaluation).
@@ -91,9 +95,6 @@ class Simulation {
   // Per-particle stresses (scene observables.profiles): asked for the next step, they come with
   // its contact forces; null unless the last step computed them.
   void request_particle_stress() { particle_stress_requested_ = true; }
-  // Applying the next step's first half kick in this step's force pass when no one observes the
-  // velocities in between (on by default; the trajectory is the same to the bit either way).
-  void set_kick_ahead(bool on) { kick_ahead_enabled_ = on; }
   const std::vector<Tensor3>* particle_virial() const {
     return particle_stress_valid_ ? &particle_stress_->virial() : nullptr;
   }
@@ -146,8 +147,7 @@ class Simulation {
   LubricationStepStats lub_stats_;
   LubricationStepStats tangential_stats_;  // the log-order solve's share, folded into lub_stats_
   bool stress_valid_ = false;
-  bool kicked_ahead_ = false;       // the velocities already carry the next step's first half kick
-  bool kick_ahead_enabled_ = true;  // (off only in the test that compares both)
+  bool kicked_ahead_ = false;  // the velocities already carry the next step's first half kick
   long step_ = 0;
   double time_ = 0, strain_ = 0;
   double solid_volume_ = 0;

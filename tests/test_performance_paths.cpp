@@ -18,6 +18,7 @@
 #include "contact/contact_forces.hpp"
 #include "core/random.hpp"
 #include "integrate/velocity_verlet.hpp"
+#include "io/binary_io.hpp"
 #include "neighbor/neighbor_list.hpp"
 #include "simulation.hpp"
 #include "support/systems.hpp"
@@ -389,13 +390,12 @@ TEST(Integration, KickAheadGivesTheSameTrajectoryBitForBit) {
   // Dry fixed-volume steps that are not sampled apply the next step's first half kick in the
   // force pass; the trajectory, the samples and a restart must be those without it.
   Scene s = packed_scene(300, 0.6, 1e-2, 9);
-  Simulation a(s), b(s);
-  b.set_kick_ahead(false);
+  Simulation a(s), b(s);  // a: observed only when sampled; b: after every step
   a.prepare();
   b.prepare();
   for (int k = 0; k < 3000; ++k) {
     const bool sample = k % 97 == 0;
-    a.step(sample);
+    a.step(sample, sample);
     b.step(sample);
     if (sample) {
       ASSERT_EQ(std::memcmp(a.particles().body.data(), b.particles().body.data(), a.particles().size() * sizeof(Body)), 0)
@@ -404,13 +404,26 @@ TEST(Integration, KickAheadGivesTheSameTrajectoryBitForBit) {
     }
   }
   // After an unsampled step the velocities differ by the half kick applied ahead ...
-  a.step(false);
+  a.step(false, false);
   b.step(false);
   EXPECT_NE(std::memcmp(a.particles().body.data(), b.particles().body.data(), a.particles().size() * sizeof(Body)), 0);
   // ... and the next sampled step brings them together again.
-  a.step(true);
+  a.step(true, true);
   b.step(true);
   EXPECT_EQ(std::memcmp(a.particles().body.data(), b.particles().body.data(), a.particles().size() * sizeof(Body)), 0);
+  // A restart from a state saved with the half kick applied ahead continues to the same bits.
+  a.step(false, false);
+  b.step(false);
+  BinaryWriter w;
+  a.save_state(w);
+  Simulation c(s);
+  BinaryReader r(w.bytes().data(), w.bytes().size());
+  c.load_state(r);
+  for (int k = 0; k < 200; ++k) {
+    c.step(k == 199, k == 199);
+    b.step(k == 199);
+  }
+  EXPECT_EQ(std::memcmp(c.particles().body.data(), b.particles().body.data(), b.particles().size() * sizeof(Body)), 0);
 }
 
 TEST(Integration, KickInTheContactLoopIsComputeThenKickBitForBit) {

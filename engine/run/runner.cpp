@@ -329,7 +329,7 @@ nlohmann::json Runner::loop() {
       const double dstrain = sim_.box().shear_rate * scene_.run.dt;
       const bool sample_now = dstrain > 0 && sim_.strain() + 1.5 * dstrain >= st_.next_sample * ds;
       if (sample_now && profiles_ && profiles_->due(st_.next_sample)) sim_.request_particle_stress();
-      sim_.step(sample_now);
+      sim_.step(sample_now, sample_now);
       ++steps_this_session;
       if (sample_now) {
         take_sample();
