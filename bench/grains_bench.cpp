@@ -152,7 +152,7 @@ int breakdown(const Args& a, const Scene& s) {
   run_copy.neighbors().build(run_copy.particles(), run_copy.box(), a.threads);
   const long b0 = run_copy.neighbors().builds();
   const double r0 = now();
-  for (long k = 0; k < a.steps; ++k) run_copy.step(false);
+  for (long k = 0; k < a.steps; ++k) run_copy.step(false, false);
   const double step_us = 1e6 * (now() - r0) / a.steps;
   const double builds_per_step = static_cast<double>(run_copy.neighbors().builds() - b0) / a.steps;
 
