@@ -19,84 +19,43 @@ double SqueezeLubrication::explicit_time_step_limit(const LubricationParams& p, 
   return 2.0 * meff / c;  // explicit damping m dw/dt = -c w is stable for dt < 2 m / c
 }
 
+SqueezeLubrication::SqueezeLubrication(const LubricationParams& p) : p_(p), kern_(&lub::kernels(default_simd_path())) {}
+
+void SqueezeLubrication::set_simd_path(SimdPath path) { kern_ = &lub::kernels(path); }
+
 namespace {
-// Sums in four interleaved partial sums: a single running sum is one dependency chain the
-// compiler must keep in order (no vectorisation, one add per latency); four are not.
-constexpr std::size_t kLanes = 4;
-inline double lanes_total(const double* a) { return (a[0] + a[1]) + (a[2] + a[3]); }
-
-// x += alpha s, r -= alpha q; returns |r|^2.
-double axpy_pair_norm2(double alpha, const double* __restrict s, const double* __restrict q, double* __restrict x,
-                       double* __restrict r, std::size_t dim) {
-  double acc[kLanes] = {0, 0, 0, 0};
-  std::size_t k = 0;
-  for (; k + kLanes <= dim; k += kLanes)
-    for (std::size_t l = 0; l < kLanes; ++l) {
-      x[k + l] += alpha * s[k + l];
-      r[k + l] -= alpha * q[k + l];
-      acc[l] += r[k + l] * r[k + l];
-    }
-  for (; k < dim; ++k) {
-    x[k] += alpha * s[k];
-    r[k] -= alpha * q[k];
-    acc[0] += r[k] * r[k];
-  }
-  return lanes_total(acc);
+// |r|^2 over n values (n a multiple of 8), in lub::kLanes lanes.
+double norm2(const double* __restrict r, std::size_t n) {
+  double acc[lub::kLanes] = {};
+  for (std::size_t k = 0; k < n; k += lub::kLanes)
+    for (std::size_t l = 0; l < lub::kLanes; ++l) acc[l] += r[k + l] * r[k + l];
+  return lub::reduce8(acc);
 }
 
-double norm2(const double* __restrict r, std::size_t dim) {
-  double acc[kLanes] = {0, 0, 0, 0};
-  std::size_t k = 0;
-  for (; k + kLanes <= dim; k += kLanes)
-    for (std::size_t l = 0; l < kLanes; ++l) acc[l] += r[k + l] * r[k + l];
-  for (; k < dim; ++k) acc[0] += r[k] * r[k];
-  return lanes_total(acc);
-}
-
-// y = B x for a symmetric 3x3 block stored as (xx, xy, xz, yy, yz, zz).
-inline void sym_mul(const double* m, const double* x, double* y) {
-  y[0] = m[0] * x[0] + m[1] * x[1] + m[2] * x[2];
-  y[1] = m[1] * x[0] + m[3] * x[1] + m[4] * x[2];
-  y[2] = m[2] * x[0] + m[4] * x[1] + m[5] * x[2];
+// y = B x for particle i's inverse block (lub::block_entry's layout).
+inline void inverse_mul(const double* inv, std::size_t i, const double x[3], double y[3]) {
+  for (int a = 0; a < 3; ++a)
+    y[a] = inv[lub::block_entry(i, a, 0)] * x[0] + inv[lub::block_entry(i, a, 1)] * x[1] +
+           inv[lub::block_entry(i, a, 2)] * x[2];
 }
 }  // namespace
 
 void SqueezeLubrication::collect(const ParticleState& p, const LeesEdwardsBox& box, const NeighborList& list) {
-  pairs_.clear();
   const std::size_t np = list.size();
-  const std::int32_t* __restrict li = list.pair_i.data();
-  const std::int32_t* __restrict lj = list.pair_j.data();
-  const Body* __restrict body = p.body.data();
-  const double jump = box.velocity_jump(), half_ly = 0.5 * box.ly;
-  constexpr double kMagic = 6755399441055744.0;  // 1.5 * 2^52: x + kMagic - kMagic rounds to nearest
-  // A pair is lubricated when h = |d| - r_i - r_j <= h_max; the squared distance rejects the
-  // rest without a square root (with a margin far above round-off, the exact test follows).
-  for (std::size_t k = 0; k < np; ++k) {
-    const Body& a = body[li[k]];
-    const Body& b = body[lj[k]];
-    Vec3 d{a.x - b.x, a.y - b.y, a.z - b.z};
-    double dvx = 0;
-    if (d.y > half_ly) {
-      d.y -= box.ly;
-      d.x -= box.offset;
-      dvx = -jump;
-    } else if (d.y < -half_ly) {
-      d.y += box.ly;
-      d.x += box.offset;
-      dvx = jump;
-    }
-    d.x -= box.lx * ((d.x / box.lx + kMagic) - kMagic);
-    d.z -= box.lz * ((d.z / box.lz + kMagic) - kMagic);
-    const double reach = a.radius + b.radius + p_.h_max;
-    const double r2 = d.x * d.x + d.y * d.y + d.z * d.z;
-    if (r2 > reach * reach * (1.0 + 1e-9)) continue;
-    const double dist = std::sqrt(r2);
-    const double h = dist - a.radius - b.radius;
-    if (h > p_.h_max) continue;
-    const double inv = 1.0 / dist;
-    const Vec3 n{d.x * inv, d.y * inv, d.z * inv};
-    pairs_.push_back({li[k], lj[k], n, d, coefficient(a.radius, b.radius, h), n.x * dvx});
-  }
+  // The scalar screen writes each listed pair before deciding whether it stays: one spare slot.
+  const std::size_t cap = np + 1;
+  for (auto* v : {&pi_, &pj_}) v->resize(cap);
+  for (auto* v : {&dx_, &dy_, &dz_, &dvx_, &ri_, &rj_, &nx_, &ny_, &nz_, &c_, &shift_}) v->resize(cap);
+  lub::ScreenInput in{list.pair_i.data(), list.pair_j.data(), p.body.data(), 0, np,
+                      box.lx, box.ly, box.lz, 0.5 * box.ly, box.offset, box.velocity_jump(), p_.h_max};
+  lub::ScreenOutput out{pi_.data(), pj_.data(), dx_.data(), dy_.data(), dz_.data(), dvx_.data(), ri_.data(),
+                        rj_.data(), 0};
+  kern_->screen(in, out);
+  pairs_ = out.count;
+  const lub::PairValues v{dx_.data(), dy_.data(), dz_.data(), dvx_.data(), ri_.data(), rj_.data(),
+                          nx_.data(), ny_.data(), nz_.data(), c_.data(),  shift_.data(), pairs_,
+                          6.0 * std::numbers::pi * p_.viscosity, p_.h_min};
+  kern_->values(v);
 }
 
 void SqueezeLubrication::add_forces(ParticleState& p, const LeesEdwardsBox& box, const NeighborList& list,
@@ -104,18 +63,19 @@ void SqueezeLubrication::add_forces(ParticleState& p, const LeesEdwardsBox& box,
   collect(p, box, list);
   geometry_valid_ = false;
   stats = LubricationStepStats{};
-  stats.pairs = static_cast<long>(pairs_.size());
-  for (const LubricatedPair& e : pairs_) {
-    const Body& a = p.body[e.i];
-    const Body& b = p.body[e.j];
-    const Vec3& n = e.n;
-    const double w = n.x * (a.vx - b.vx) + n.y * (a.vy - b.vy) + n.z * (a.vz - b.vz) + e.shift;
-    const Vec3 f = (-e.c * w) * n;
-    p.force[e.i] += f;
-    p.force[e.j] -= f;
-    stats.dissipation += e.c * w * w;  // a power here: the caller multiplies by dt
+  stats.pairs = static_cast<long>(pairs_);
+  for (std::size_t k = 0; k < pairs_; ++k) {
+    const Body& a = p.body[pi_[k]];
+    const Body& b = p.body[pj_[k]];
+    const Vec3 n{nx_[k], ny_[k], nz_[k]};
+    const double ck = c_[k];
+    const double w = n.x * (a.vx - b.vx) + n.y * (a.vy - b.vy) + n.z * (a.vz - b.vz) + shift_[k];
+    const Vec3 f = (-ck * w) * n;
+    p.force[pi_[k]] += f;
+    p.force[pj_[k]] -= f;
+    stats.dissipation += ck * w * w;  // a power here: the caller multiplies by dt
     if (with_stress) {
-      const double dd[3] = {e.d.x, e.d.y, e.d.z}, ff[3] = {f.x, f.y, f.z};
+      const double dd[3] = {dx_[k], dy_[k], dz_[k]}, ff[3] = {f.x, f.y, f.z};
       for (int r = 0; r < 3; ++r)
         for (int c = 0; c < 3; ++c) stats.virial[3 * r + c] += dd[r] * ff[c];
     }
@@ -129,15 +89,20 @@ void SqueezeLubrication::add_forces(ParticleState& p, const LeesEdwardsBox& box,
   }
 }
 
-double SqueezeLubrication::apply(const double* __restrict v, double* __restrict out) const {
-  const std::size_t n = diag_.size();
+double SqueezeLubrication::apply(const double* __restrict diag, const double* __restrict z, double beta,
+                                 double* __restrict v, double* __restrict out) const {
+  const std::size_t n = stride_;
   double vav = 0;
   for (std::size_t i = 0; i < n; ++i) {
-    const double m = diag_[i];
-    const double a = v[3 * i], b = v[3 * i + 1], c = v[3 * i + 2];
-    out[3 * i] = m * a;
-    out[3 * i + 1] = m * b;
-    out[3 * i + 2] = m * c;
+    double* vi = v + 4 * i;
+    if (z)
+      for (int c = 0; c < 3; ++c) vi[c] = z[4 * i + c] + beta * vi[c];
+    const double m = diag[i];
+    const double a = vi[0], b = vi[1], c = vi[2];
+    out[4 * i] = m * a;
+    out[4 * i + 1] = m * b;
+    out[4 * i + 2] = m * c;
+    out[4 * i + 3] = 0;
     vav += m * (a * a + b * b + c * c);
   }
   // The pairs come sorted by i (the Verlet list's order): i's share is summed in registers and
@@ -146,7 +111,7 @@ double SqueezeLubrication::apply(const double* __restrict v, double* __restrict 
   double vi[3] = {0, 0, 0}, acc[3] = {0, 0, 0};
   bool open = false;
   for (const SolverPair& e : sp_) {
-    const std::size_t i = 3 * static_cast<std::size_t>(e.i), j = 3 * static_cast<std::size_t>(e.j);
+    const std::size_t i = 4 * static_cast<std::size_t>(e.i), j = 4 * static_cast<std::size_t>(e.j);
     if (!open || i != cur) {
       if (open) {
         out[cur] += acc[0];
@@ -178,25 +143,16 @@ double SqueezeLubrication::apply(const double* __restrict v, double* __restrict 
   return vav;
 }
 
-
-double SqueezeLubrication::precondition(const double* __restrict r, double* __restrict z) const {
-  const std::size_t n = diag_.size();
-  const double* __restrict inv = block_inv_.data();
-  if (p_.preconditioner == LubricationParams::Preconditioner::BlockJacobi) {
-    double rz = 0;
-    for (std::size_t i = 0; i < n; ++i) {
-      sym_mul(inv + 6 * i, r + 3 * i, z + 3 * i);
-      rz += r[3 * i] * z[3 * i] + r[3 * i + 1] * z[3 * i + 1] + r[3 * i + 2] * z[3 * i + 2];
-    }
-    return rz;
-  }
+double SqueezeLubrication::precondition_sgs(const double* __restrict r, double* __restrict z) const {
   // Symmetric block Gauss-Seidel, P = (D + L) D^-1 (D + U) with 3x3 particle blocks D and the
   // rank-one pair blocks A_ij = -h c n n^T: a forward and a backward sweep.
+  const std::size_t n = stride_;
+  const double* __restrict inv = block_inv_.data();
   auto gather = [&](const std::vector<std::int32_t>& start, const std::vector<SgsEntry>& entries, std::size_t i,
                     double acc[3]) {
     for (std::int32_t q = start[i]; q < start[i + 1]; ++q) {
       const SgsEntry& e = entries[q];
-      const std::size_t o = 3 * static_cast<std::size_t>(e.other);
+      const std::size_t o = 4 * static_cast<std::size_t>(e.other);
       const double w = e.hc * (e.nx * z[o] + e.ny * z[o + 1] + e.nz * z[o + 2]);
       acc[0] += w * e.nx;
       acc[1] += w * e.ny;
@@ -204,9 +160,10 @@ double SqueezeLubrication::precondition(const double* __restrict r, double* __re
     }
   };
   for (std::size_t i = 0; i < n; ++i) {
-    double acc[3] = {r[3 * i], r[3 * i + 1], r[3 * i + 2]};
+    double acc[3] = {r[4 * i], r[4 * i + 1], r[4 * i + 2]};
     gather(lower_start_, lower_, i, acc);
-    sym_mul(inv + 6 * i, acc, z + 3 * i);
+    inverse_mul(inv, i, acc, z + 4 * i);
+    z[4 * i + 3] = 0;
   }
   // z holds y = (D+L)^-1 r; the backward sweep solves (D+U) z = D y:
   // z_i = y_i + D_i^-1 sum over later neighbours o of h c n (n . z_o).
@@ -214,72 +171,79 @@ double SqueezeLubrication::precondition(const double* __restrict r, double* __re
   for (std::size_t i = n; i-- > 0;) {
     double acc[3] = {0, 0, 0}, dz[3];
     gather(upper_start_, upper_, i, acc);
-    sym_mul(inv + 6 * i, acc, dz);
-    z[3 * i] += dz[0];
-    z[3 * i + 1] += dz[1];
-    z[3 * i + 2] += dz[2];
-    rz += r[3 * i] * z[3 * i] + r[3 * i + 1] * z[3 * i + 1] + r[3 * i + 2] * z[3 * i + 2];
+    inverse_mul(inv, i, acc, dz);
+    z[4 * i] += dz[0];
+    z[4 * i + 1] += dz[1];
+    z[4 * i + 2] += dz[2];
+    rz += r[4 * i] * z[4 * i] + r[4 * i + 1] * z[4 * i + 1] + r[4 * i + 2] * z[4 * i + 2];
   }
   return rz;
 }
 
 void SqueezeLubrication::prepare_solver(const ParticleState& p, double h) {
-  const std::size_t n = p.size(), np = pairs_.size();
-  diag_.resize(n);
-  block_inv_.resize(6 * n);
-  for (auto* v : {&x_, &r_, &z_, &q_, &s_}) v->resize(3 * n);
-  // Diagonal blocks D_i = (m_i + h drag_i) I + sum over i's pairs of h c n n^T, then inverted.
-  for (std::size_t i = 0; i < n; ++i) {
-    const Body& q = p.body[i];
-    diag_[i] = q.mass + (p_.stokes_drag ? h * 6.0 * std::numbers::pi * p_.viscosity * q.radius : 0.0);
-    double* d = &block_inv_[6 * i];
+  const std::size_t n = p.size(), np = pairs_;
+  const std::size_t stride = (n + lub::kLanes - 1) / lub::kLanes * lub::kLanes;
+  stride_ = stride;
+  diag_.resize(stride);
+  drag_.resize(stride);
+  blocks_.resize(8 * stride);
+  block_inv_.resize(12 * stride);
+  // The padding entries (4th component, padding particles) stay zero.
+  if (x_.size() != 4 * stride)
+    for (auto* v : {&x_, &r_, &z_, &q_, &s_}) v->assign(4 * stride, 0.0);
+  // Diagonal blocks D_i = (m_i + h drag_i) I + sum over i's pairs of g g^T.
+  for (std::size_t i = 0; i < stride; ++i) {
+    // Padding particles: unit mass, no pairs.
+    const double drag = i < n && p_.stokes_drag ? h * 6.0 * std::numbers::pi * p_.viscosity * p.body[i].radius : 0.0;
+    drag_[i] = drag;
+    diag_[i] = i < n ? p.body[i].mass + drag : 1.0;
+    double* d = &blocks_[8 * i];
     d[0] = d[3] = d[5] = diag_[i];
-    d[1] = d[2] = d[4] = 0;
+    d[1] = d[2] = d[4] = d[6] = d[7] = 0;
   }
+  for (auto* v : {&gx_, &gy_, &gz_}) v->resize(np + 1);
+  kern_->scale(nx_.data(), ny_.data(), nz_.data(), c_.data(), h, gx_.data(), gy_.data(), gz_.data(), np);
   sp_.resize(np);
-  gshift_.resize(np);
+  crossing_.clear();
   for (std::size_t k = 0; k < np; ++k) {
-    const Vec3& e = pairs_[k].n;
-    const double hc = h * pairs_[k].c, g = std::sqrt(hc);
-    sp_[k] = {pairs_[k].i, pairs_[k].j, g * e.x, g * e.y, g * e.z};
-    gshift_[k] = g * pairs_[k].shift;
-    const double add[6] = {hc * e.x * e.x, hc * e.x * e.y, hc * e.x * e.z, hc * e.y * e.y, hc * e.y * e.z, hc * e.z * e.z};
-    double* di = &block_inv_[6 * static_cast<std::size_t>(pairs_[k].i)];
-    double* dj = &block_inv_[6 * static_cast<std::size_t>(pairs_[k].j)];
+    const double x = gx_[k], y = gy_[k], z = gz_[k];
+    sp_[k] = {pi_[k], pj_[k], x, y, z};
+    if (shift_[k] != 0) crossing_.push_back(static_cast<std::int32_t>(k));
+    const double add[6] = {x * x, x * y, x * z, y * y, y * z, z * z};
+    double* di = &blocks_[8 * static_cast<std::size_t>(pi_[k])];
+    double* dj = &blocks_[8 * static_cast<std::size_t>(pj_[k])];
     for (int c = 0; c < 6; ++c) {
       di[c] += add[c];
       dj[c] += add[c];
     }
   }
-  for (std::size_t i = 0; i < n; ++i) {
-    double* d = &block_inv_[6 * i];
+  double* inv = block_inv_.data();
+  for (std::size_t i = 0; i < stride; ++i) {
+    const double* d = &blocks_[8 * i];
     const double a = d[0], b = d[1], c = d[2], e = d[3], f = d[4], g = d[5];
     // Cofactors of the symmetric positive definite block [[a b c] [b e f] [c f g]].
     const double c00 = e * g - f * f, c01 = c * f - b * g, c02 = b * f - c * e;
     const double c11 = a * g - c * c, c12 = b * c - a * f, c22 = a * e - b * b;
     const double inv_det = 1.0 / (a * c00 + b * c01 + c * c02);
-    d[0] = c00 * inv_det;
-    d[1] = c01 * inv_det;
-    d[2] = c02 * inv_det;
-    d[3] = c11 * inv_det;
-    d[4] = c12 * inv_det;
-    d[5] = c22 * inv_det;
+    const double m[3][3] = {{c00, c01, c02}, {c01, c11, c12}, {c02, c12, c22}};
+    for (int r = 0; r < 3; ++r)
+      for (int k = 0; k < 3; ++k) inv[lub::block_entry(i, r, k)] = m[r][k] * inv_det;
+    for (int k = 0; k < 3; ++k) inv[lub::block_entry(i, 3, k)] = 0;
   }
   if (p_.preconditioner == LubricationParams::Preconditioner::SymmetricGaussSeidel) {
     auto build = [&](bool lower, std::vector<std::int32_t>& start, std::vector<SgsEntry>& entries) {
-      start.assign(n + 1, 0);
+      start.assign(stride + 1, 0);
       for (std::size_t k = 0; k < np; ++k) {
-        const std::int32_t a = pairs_[k].i, b = pairs_[k].j;
+        const std::int32_t a = pi_[k], b = pj_[k];
         ++start[(lower ? std::max(a, b) : std::min(a, b)) + 1];
       }
-      for (std::size_t i = 0; i < n; ++i) start[i + 1] += start[i];
+      for (std::size_t i = 0; i < stride; ++i) start[i + 1] += start[i];
       entries.resize(np);
       fill_.assign(start.begin(), start.end() - 1);
       for (std::size_t k = 0; k < np; ++k) {
-        const std::int32_t hi = std::max(pairs_[k].i, pairs_[k].j), lo = std::min(pairs_[k].i, pairs_[k].j);
+        const std::int32_t hi = std::max(pi_[k], pj_[k]), lo = std::min(pi_[k], pj_[k]);
         const std::int32_t row = lower ? hi : lo;
-        const Vec3& e = pairs_[k].n;
-        entries[fill_[row]++] = {lower ? lo : hi, h * pairs_[k].c, e.x, e.y, e.z};
+        entries[fill_[row]++] = {lower ? lo : hi, h * c_[k], nx_[k], ny_[k], nz_[k]};
       }
     };
     build(true, lower_start_, lower_);
@@ -290,17 +254,20 @@ void SqueezeLubrication::prepare_solver(const ParticleState& p, double h) {
 void SqueezeLubrication::implicit_update(ParticleState& p, const LeesEdwardsBox& box, const NeighborList& list,
                                          double h, bool with_stress, LubricationStepStats& stats, double kicked) {
   const std::size_t n = p.size(), dim = 3 * n;
+  const std::size_t stride = (n + lub::kLanes - 1) / lub::kLanes * lub::kLanes;
   // The geometry (pairs in range, kappa/h, the preconditioner) is shared by consecutive solves
   // over the same h unless something moved in between (the half kicks of one step's end and
   // the next one's start).
-  if (!geometry_valid_ || h != geometry_h_ || x_.size() != dim) {
+  if (!geometry_valid_ || h != geometry_h_ || stride_ != stride || x_.size() != 4 * stride) {
     collect(p, box, list);
     prepare_solver(p, h);
     geometry_valid_ = true;
     geometry_h_ = h;
   }
   stats = LubricationStepStats{};
-  stats.pairs = static_cast<long>(pairs_.size());
+  stats.pairs = static_cast<long>(pairs_);
+  const bool jacobi = p_.preconditioner == LubricationParams::Preconditioner::BlockJacobi;
+  const double* inv = block_inv_.data();
   double* __restrict x = x_.data();
   double* __restrict r = r_.data();
   double* __restrict z = z_.data();
@@ -310,31 +277,6 @@ void SqueezeLubrication::implicit_update(ParticleState& p, const LeesEdwardsBox&
   // velocities. Its residual at v' = v is the lubrication (and drag) impulse over h that the
   // unlubricated velocities would receive: the scale of the solve, which has converged when
   // the residual is `tolerance` times that, whatever the warm start.
-  double ref2 = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    const Body& u = p.body[i];
-    s[3 * i] = u.vx;
-    s[3 * i + 1] = u.vy;
-    s[3 * i + 2] = u.vz;
-    const double drag = diag_[i] - u.mass;
-    r[3 * i] = -drag * (u.vx - box.shear_rate * u.y);
-    r[3 * i + 1] = -drag * u.vy;
-    r[3 * i + 2] = -drag * u.vz;
-  }
-  for (std::size_t k = 0; k < sp_.size(); ++k) {
-    const SolverPair& e = sp_[k];
-    const std::size_t i = 3 * static_cast<std::size_t>(e.i), j = 3 * static_cast<std::size_t>(e.j);
-    const double w = e.gx * (s[i] - s[j]) + e.gy * (s[i + 1] - s[j + 1]) + e.gz * (s[i + 2] - s[j + 2]) + gshift_[k];
-    r[i] -= w * e.gx;
-    r[i + 1] -= w * e.gy;
-    r[i + 2] -= w * e.gz;
-    r[j] += w * e.gx;
-    r[j + 1] += w * e.gy;
-    r[j + 2] += w * e.gz;
-  }
-  ref2 = norm2(r, dim);
-  const double ref = std::max(std::sqrt(ref2), 1e-300);
-  double res2 = ref2;
   // Warm start, from the velocities before the kick (the previous solution, in balance with
   // the forces then), u = v - kicked F / m: plus the velocity change of the previous solve
   // (linear extrapolation: it carries the inertial part of the balance) when there is one for
@@ -342,47 +284,75 @@ void SqueezeLubrication::implicit_update(ParticleState& p, const LeesEdwardsBox&
   // D_i^-1 (kicked F_i) (exact for a particle with no lubricated pair). x = v + delta, and the
   // residual follows as r - (M + h R) delta.
   const bool extrapolate = kicked > 0 && last_dv_.size() == dim && last_generation_ == list.generation();
-  if (kicked > 0) {
-    for (std::size_t i = 0; i < n; ++i) {
-      const Body& u = p.body[i];
+  for (std::size_t i = 0; i < n; ++i) {
+    const Body& u = p.body[i];
+    x[4 * i] = u.vx;
+    x[4 * i + 1] = u.vy;
+    x[4 * i + 2] = u.vz;
+    r[4 * i] = drag_[i] * (box.shear_rate * u.y);
+    r[4 * i + 1] = 0;
+    r[4 * i + 2] = 0;
+    double dv[3] = {0, 0, 0};
+    if (kicked > 0) {
       const Vec3& f = p.force[i];
       const double imp[3] = {kicked * f.x, kicked * f.y, kicked * f.z};
-      double dv[3];
       if (extrapolate) {
         dv[0] = last_dv_[3 * i];
         dv[1] = last_dv_[3 * i + 1];
         dv[2] = last_dv_[3 * i + 2];
       } else {
-        sym_mul(&block_inv_[6 * i], imp, dv);
+        inverse_mul(inv, i, imp, dv);
       }
-      z[3 * i] = dv[0] - imp[0] * u.inv_mass;
-      z[3 * i + 1] = dv[1] - imp[1] * u.inv_mass;
-      z[3 * i + 2] = dv[2] - imp[2] * u.inv_mass;
+      dv[0] -= imp[0] * u.inv_mass;
+      dv[1] -= imp[1] * u.inv_mass;
+      dv[2] -= imp[2] * u.inv_mass;
     }
-    apply(z, q);
-    res2 = 0;
-    for (std::size_t k = 0; k < dim; ++k) {
-      x[k] = s[k] + z[k];
-      r[k] -= q[k];
-      res2 += r[k] * r[k];
-    }
-  } else {
-    std::copy(s, s + dim, x);
+    z[4 * i] = dv[0];
+    z[4 * i + 1] = dv[1];
+    z[4 * i + 2] = dv[2];
   }
+  // r = h b - (h drag + h R) v: the drag part above, the pairs through the product, and the
+  // Lees-Edwards shifts of the pairs across the sheared boundary.
+  apply(drag_.data(), nullptr, 0, x, q);
+  for (const std::int32_t k : crossing_) {
+    const std::size_t i = 4 * static_cast<std::size_t>(pi_[k]), j = 4 * static_cast<std::size_t>(pj_[k]);
+    const double w = std::sqrt(h * c_[k]) * shift_[k];
+    r[i] -= w * gx_[k];
+    r[i + 1] -= w * gy_[k];
+    r[i + 2] -= w * gz_[k];
+    r[j] += w * gx_[k];
+    r[j + 1] += w * gy_[k];
+    r[j + 2] += w * gz_[k];
+  }
+  for (std::size_t k = 0; k < 4 * stride; ++k) r[k] -= q[k];
+  const double ref2 = norm2(r, 4 * stride);
+  const double ref = std::max(std::sqrt(ref2), 1e-300);
+  double res2 = ref2, rz = 0;
+  // x = v + delta, r -= (M + h R) delta, and the preconditioned residual into s (the first
+  // search direction).
+  if (kicked > 0)
+    apply(diag_.data(), nullptr, 0, z, q);
+  else
+    std::fill(q, q + 4 * stride, 0.0);
+  kern_->update(1.0, z, q, x, r, jacobi ? inv : nullptr, s, stride, &res2, &rz);
   const double goal2 = p_.tolerance * p_.tolerance * ref * ref;
   int it = 0;
   if (res2 > goal2) {
-    double rz = precondition(r, z);
-    std::copy(z, z + dim, s);
+    if (!jacobi) rz = precondition_sgs(r, s);
+    // Search direction s (the first: the preconditioned residual); s = z + beta s is formed in
+    // the product's first pass.
+    const double* znext = nullptr;
+    double beta = 0;
     while (it < p_.max_iterations) {
-      const double sas = apply(s, q);
+      const double sas = apply(diag_.data(), znext, beta, s, q);
       const double alpha = rz / sas;
-      res2 = axpy_pair_norm2(alpha, s, q, x, r, dim);
+      double rz_new = 0;
+      kern_->update(alpha, s, q, x, r, jacobi ? inv : nullptr, z, stride, &res2, &rz_new);
       ++it;
       if (res2 <= goal2) break;
-      const double rz_new = precondition(r, z);
-      const double beta = rz_new / rz;
-      for (std::size_t k = 0; k < dim; ++k) s[k] = z[k] + beta * s[k];
+      if (!jacobi) rz_new = precondition_sgs(r, z);
+      beta = rz_new / rz;
+      znext = z;
       rz = rz_new;
     }
   }
@@ -393,41 +363,39 @@ void SqueezeLubrication::implicit_update(ParticleState& p, const LeesEdwardsBox&
 
   // The lubrication force that acted, for the stress and the energy balance (when asked):
   // F_i = -c (n . (v'_i - v'_j + shift)) n.
-  for (std::size_t k = 0; with_stress && k < sp_.size(); ++k) {
-    const LubricatedPair& g = pairs_[k];
-    const Vec3& e = g.n;
-    const std::size_t i = 3 * static_cast<std::size_t>(g.i), j = 3 * static_cast<std::size_t>(g.j);
-    const double w = e.x * (x[i] - x[j]) + e.y * (x[i + 1] - x[j + 1]) + e.z * (x[i + 2] - x[j + 2]) + g.shift;
-    stats.dissipation += h * g.c * w * w;
-    {
-      const double fm = -g.c * w;
-      const double dd[3] = {g.d.x, g.d.y, g.d.z}, ff[3] = {fm * e.x, fm * e.y, fm * e.z};
-      for (int a = 0; a < 3; ++a)
-        for (int c = 0; c < 3; ++c) stats.virial[3 * a + c] += dd[a] * ff[c];
-    }
+  for (std::size_t k = 0; with_stress && k < pairs_; ++k) {
+    const std::size_t i = static_cast<std::size_t>(pi_[k]), j = static_cast<std::size_t>(pj_[k]);
+    const double ex = nx_[k], ey = ny_[k], ez = nz_[k], c = c_[k];
+    const double w = ex * (x[4 * i] - x[4 * j]) + ey * (x[4 * i + 1] - x[4 * j + 1]) + ez * (x[4 * i + 2] - x[4 * j + 2]) +
+                     shift_[k];
+    stats.dissipation += h * c * w * w;
+    const double fm = -c * w;
+    const double dd[3] = {dx_[k], dy_[k], dz_[k]}, ff[3] = {fm * ex, fm * ey, fm * ez};
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) stats.virial[3 * a + b] += dd[a] * ff[b];
   }
   if (kicked > 0) {
-    // This solve's velocity change since the pre-kick velocities: the next warm start.
     last_dv_.resize(dim);
     last_generation_ = list.generation();
-    for (std::size_t i = 0; i < n; ++i) {
-      const Body& u = p.body[i];
-      const Vec3& f = p.force[i];
-      last_dv_[3 * i] = x[3 * i] - (u.vx - kicked * f.x * u.inv_mass);
-      last_dv_[3 * i + 1] = x[3 * i + 1] - (u.vy - kicked * f.y * u.inv_mass);
-      last_dv_[3 * i + 2] = x[3 * i + 2] - (u.vz - kicked * f.z * u.inv_mass);
-    }
   }
   for (std::size_t i = 0; i < n; ++i) {
     Body& u = p.body[i];
+    const double vx = x[4 * i], vy = x[4 * i + 1], vz = x[4 * i + 2];
+    if (kicked > 0) {
+      // This solve's velocity change since the pre-kick velocities: the next warm start.
+      const Vec3& f = p.force[i];
+      last_dv_[3 * i] = vx - (u.vx - kicked * f.x * u.inv_mass);
+      last_dv_[3 * i + 1] = vy - (u.vy - kicked * f.y * u.inv_mass);
+      last_dv_[3 * i + 2] = vz - (u.vz - kicked * f.z * u.inv_mass);
+    }
     if (with_stress) {
       // Backward Euler also removes (1/2) m |v' - v|^2: dissipation of the scheme.
-      const double dx = x[3 * i] - u.vx, dy = x[3 * i + 1] - u.vy, dz = x[3 * i + 2] - u.vz;
+      const double dx = vx - u.vx, dy = vy - u.vy, dz = vz - u.vz;
       stats.dissipation += 0.5 * u.mass * (dx * dx + dy * dy + dz * dz);
     }
-    u.vx = x[3 * i];
-    u.vy = x[3 * i + 1];
-    u.vz = x[3 * i + 2];
+    u.vx = vx;
+    u.vy = vy;
+    u.vz = vz;
   }
 }
 

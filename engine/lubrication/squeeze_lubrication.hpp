@@ -25,6 +25,8 @@
 #include <vector>
 
 #include "contact/contact_forces.hpp"
+#include "core/simd.hpp"
+#include "lubrication/lubrication_kernels.hpp"
 #include "neighbor/neighbor_list.hpp"
 #include "state/lees_edwards_box.hpp"
 #include "state/particles.hpp"
@@ -57,7 +59,7 @@ struct LubricationStepStats {
 
 class SqueezeLubrication {
  public:
-  explicit SqueezeLubrication(const LubricationParams& p) : p_(p) {}
+  explicit SqueezeLubrication(const LubricationParams& p);
   const LubricationParams& params() const { return p_; }
 
   // kappa / h for a pair (h already regularised).
@@ -91,38 +93,43 @@ class SqueezeLubrication {
   // Largest explicit time step that is stable for a pair at h_min (tightest pair of the scene).
   static double explicit_time_step_limit(const LubricationParams& p, double r_min, double density);
 
+  // Which implementation runs the hot loops (lubrication_kernels.hpp; default: core/simd.hpp's).
+  void set_simd_path(SimdPath path);
+
  private:
   void collect(const ParticleState& p, const LeesEdwardsBox& box, const NeighborList& list);
   void prepare_solver(const ParticleState& p, double h);
-  double apply(const double* v, double* out) const;  // out = (M + h R) v; returns v.(M + h R) v
-  double precondition(const double* r, double* z) const;  // z = P^-1 r; returns r.z
+  // out = (diag + h R) v; returns v . out. With z (not null), first v = z + beta v.
+  double apply(const double* diag, const double* z, double beta, double* v, double* out) const;
+  double precondition_sgs(const double* r, double* z) const;  // z = P^-1 r; returns r.z
 
   LubricationParams p_;
+  const lub::Kernels* kern_;
   bool geometry_valid_ = false;
   double geometry_h_ = 0;
   long solves_ = 0, total_iterations_ = 0;
-  // The previous solve's velocity change (the warm start's extrapolation), valid for the
-  // particle order of the neighbour list generation it was made in.
+  // The previous solve's velocity change (the warm start's extrapolation; per particle x, y, z),
+  // valid for the particle order of the neighbour list generation it was made in.
   std::vector<double> last_dv_;
   std::uint64_t last_generation_ = 0;
-  // Pairs in range this step: unit normal and separation (minimum image), kappa/h, and
-  // n . (the Lees-Edwards velocity shift of j's image).
-  struct LubricatedPair {
-    std::int32_t i, j;
-    Vec3 n, d;
-    double c, shift;
-  };
-  std::vector<LubricatedPair> pairs_;
-  // The system M + h R: per pair g = sqrt(h kappa/h_gap) n (its block is g g^T) and g times the
-  // Lees-Edwards shift; per particle its diagonal (m + h drag) and the inverse of its 3x3
-  // diagonal block (xx, xy, xz, yy, yz, zz).
+  // Pairs in range this step, as arrays: i, j; separation d (minimum image) and its r_i, r_j and
+  // Lees-Edwards velocity shift dvx (screening output); unit normal n, kappa/h and
+  // n . (the shift of j's image); g = sqrt(h kappa/h) n for the solve over h.
+  std::size_t pairs_ = 0;
+  std::vector<std::int32_t> pi_, pj_;
+  std::vector<double> dx_, dy_, dz_, dvx_, ri_, rj_, nx_, ny_, nz_, c_, shift_, gx_, gy_, gz_;
+  std::vector<std::int32_t> crossing_;  // pairs with a shift (across the sheared y boundary)
+  // The system M + h R (lubrication_kernels.hpp's layout: particle vectors of 4 doubles per
+  // particle for stride_ particles): per pair g = sqrt(h kappa/h_gap) n (its block is g g^T); per
+  // particle its diagonal (m + h drag), h drag alone, its 3x3 diagonal block (xx, xy, xz, yy,
+  // yz, zz, and 2 unused) and the block's inverse.
   struct SolverPair {
     std::int32_t i, j;
     double gx, gy, gz;
   };
   std::vector<SolverPair> sp_;
-  std::vector<double> gshift_;
-  std::vector<double> diag_, block_inv_;
+  std::size_t stride_ = 0;
+  std::vector<double> diag_, drag_, blocks_, block_inv_;
   // Work vectors (kept between steps: no allocation in the step loop).
   std::vector<double> x_, r_, z_, q_, s_;
   // Symmetric Gauss-Seidel: for each particle the pairs whose other member comes earlier

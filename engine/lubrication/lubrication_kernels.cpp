@@ -1,0 +1,120 @@
+// The portable implementation of lubrication_kernels.hpp, and the choice between it and the
+// AVX-512 one. Operation for operation the AVX-512 kernels do the same (no FMA contraction in
+// either file), lane l of a vector being the scalar loop's lane l.
+#include "lubrication/lubrication_kernels.hpp"
+
+#include <cmath>
+
+#include "state/particles.hpp"
+
+namespace grains::lub {
+
+#if defined(GRAINS_HAVE_AVX512_KERNEL)
+const Kernels& avx512_kernels();
+#endif
+
+namespace {
+
+constexpr double kMagic = 6755399441055744.0;  // 1.5 * 2^52: x + kMagic - kMagic rounds to nearest
+
+void screen(const ScreenInput& in, ScreenOutput& out) {
+  const Body* __restrict body = static_cast<const Body*>(in.body);
+  std::size_t at = out.count;
+  for (std::size_t k = in.begin; k < in.end; ++k) {
+    const std::int32_t i = in.pair_i[k], j = in.pair_j[k];
+    const Body& a = body[i];
+    const Body& b = body[j];
+    double dx = a.x - b.x, dy = a.y - b.y, dz = a.z - b.z;
+    // Minimum image without branches (the pairs that cross y are few but unpredictable).
+    const bool up = dy > in.half_ly;
+    const bool down = !up && dy < -in.half_ly;
+    dy = up ? dy - in.ly : (down ? dy + in.ly : dy);
+    dx = up ? dx - in.offset : (down ? dx + in.offset : dx);
+    const double dvx = up ? -in.jump : (down ? in.jump : 0.0);
+    dx -= in.lx * ((dx / in.lx + kMagic) - kMagic);
+    dz -= in.lz * ((dz / in.lz + kMagic) - kMagic);
+    const double reach = a.radius + b.radius + in.h_max;
+    const double r2 = dx * dx + dy * dy + dz * dz;
+    // In range when h = |d| - r_i - r_j <= h_max; the squared distance rejects most of the rest
+    // (with a margin far above round-off), the exact test follows. A NaN distance stays.
+    if (r2 > reach * reach * (1.0 + 1e-9)) continue;
+    if (std::sqrt(r2) - a.radius - b.radius > in.h_max) continue;
+    out.i[at] = i;
+    out.j[at] = j;
+    out.dx[at] = dx;
+    out.dy[at] = dy;
+    out.dz[at] = dz;
+    out.dvx[at] = dvx;
+    out.ri[at] = a.radius;
+    out.rj[at] = b.radius;
+    ++at;
+  }
+  out.count = at;
+}
+
+void values(const PairValues& p) {
+  for (std::size_t k = 0; k < p.count; ++k) {
+    const double dx = p.dx[k], dy = p.dy[k], dz = p.dz[k];
+    const double dist = std::sqrt(dx * dx + dy * dy + dz * dz);
+    const double ri = p.ri[k], rj = p.rj[k];
+    const double h = dist - ri - rj;
+    const double inv = 1.0 / dist;
+    const double nx = dx * inv;
+    p.nx[k] = nx;
+    p.ny[k] = dy * inv;
+    p.nz[k] = dz * inv;
+    // kappa / max(h, h_min), kappa = 6 pi eta (r_i r_j / (r_i + r_j))^2 (SqueezeLubrication::coefficient).
+    const double a = ri * rj / (ri + rj);
+    p.c[k] = p.k6 * a * a / (h < p.h_min ? p.h_min : h);
+    p.shift[k] = nx * p.dvx[k];
+  }
+}
+
+void scale(const double* nx, const double* ny, const double* nz, const double* c, double h, double* gx, double* gy,
+           double* gz, std::size_t count) {
+  for (std::size_t k = 0; k < count; ++k) {
+    const double g = std::sqrt(h * c[k]);
+    gx[k] = g * nx[k];
+    gy[k] = g * ny[k];
+    gz[k] = g * nz[k];
+  }
+}
+
+void update(double alpha, const double* s, const double* q, double* x, double* r, const double* inv, double* z,
+            std::size_t stride, double* rr_out, double* rz_out) {
+  double rr[kLanes] = {}, rz[kLanes] = {};
+  for (std::size_t i = 0; i < stride; i += 2) {
+    // Particles i and i + 1: 8 entries, one lane each.
+    const std::size_t k0 = 4 * i;
+    for (std::size_t l = 0; l < kLanes; ++l) {
+      x[k0 + l] += alpha * s[k0 + l];
+      r[k0 + l] -= alpha * q[k0 + l];
+      rr[l] += r[k0 + l] * r[k0 + l];
+    }
+    if (!inv) continue;
+    const double* m = inv + 24 * (i / 2);
+    for (std::size_t l = 0; l < kLanes; ++l) {
+      const std::size_t p = k0 + (l & 4);  // this lane's particle
+      const double zl = m[l] * r[p] + m[8 + l] * r[p + 1] + m[16 + l] * r[p + 2];
+      z[k0 + l] = zl;
+      rz[l] += r[k0 + l] * zl;
+    }
+  }
+  *rr_out = reduce8(rr);
+  if (inv) *rz_out = reduce8(rz);
+}
+
+const Kernels kScalar{screen, values, scale, update};
+
+}  // namespace
+
+const Kernels& kernels(SimdPath path) {
+#if defined(GRAINS_HAVE_AVX512_KERNEL)
+  if (path == SimdPath::Avx512 && avx512_supported()) return avx512_kernels();
+#else
+  (void)path;
+#endif
+  return kScalar;
+}
+
+}  // namespace grains::lub

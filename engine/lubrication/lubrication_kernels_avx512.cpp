@@ -1,0 +1,147 @@
+// AVX-512 implementation of lubrication_kernels.hpp: lane l of each vector does what the scalar
+// kernels (lubrication_kernels.cpp) do for lane l, operation for operation (no FMA), so both
+// give the same bits. Compiled for AVX-512 F/DQ/VL, entered only when the CPU has them.
+#include <immintrin.h>
+
+#include "lubrication/lubrication_kernels.hpp"
+#include "state/particles.hpp"
+
+namespace grains::lub {
+namespace {
+
+#define GRAINS_INLINE inline __attribute__((always_inline))
+GRAINS_INLINE __m512d add(__m512d a, __m512d b) { return _mm512_add_pd(a, b); }
+GRAINS_INLINE __m512d sub(__m512d a, __m512d b) { return _mm512_sub_pd(a, b); }
+GRAINS_INLINE __m512d mul(__m512d a, __m512d b) { return _mm512_mul_pd(a, b); }
+GRAINS_INLINE __m512d set1(double v) { return _mm512_set1_pd(v); }
+GRAINS_INLINE __m512d dot3(__m512d ax, __m512d ay, __m512d az, __m512d bx, __m512d by, __m512d bz) {
+  return add(add(mul(ax, bx), mul(ay, by)), mul(az, bz));
+}
+GRAINS_INLINE double lanes_total(__m512d v) {
+  alignas(64) double a[kLanes];
+  _mm512_store_pd(a, v);
+  return reduce8(a);
+}
+
+constexpr double kMagic = 6755399441055744.0;  // as in the scalar kernel
+
+// dv - l * round(dv / l), the quotient's rounding taken from dv * (1 / l) unless a lane's
+// product lies within 1e-9 of a half-integer, where the two roundings could differ (never in
+// practice): then from the exact quotient, as the scalar kernel does always.
+GRAINS_INLINE __m512d wrap(__m512d dv, double l, double inv_l) {
+  __m512d t = mul(dv, set1(inv_l));
+  const __m512d frac = _mm512_abs_pd(sub(t, _mm512_roundscale_pd(t, _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC)));
+  if (_mm512_cmp_pd_mask(frac, set1(0.5 - 1e-9), _CMP_GT_OQ)) t = _mm512_div_pd(dv, set1(l));
+  return sub(dv, mul(set1(l), sub(add(t, set1(kMagic)), set1(kMagic))));
+}
+
+void screen(const ScreenInput& in, ScreenOutput& out) {
+  const double* base = static_cast<const double*>(in.body);  // Body: 16 doubles, x y z radius first
+  constexpr int kStride = sizeof(Body) / sizeof(double);
+  const __m256i stride = _mm256_set1_epi32(kStride);
+  const double inv_lx = 1.0 / in.lx, inv_lz = 1.0 / in.lz;
+  std::size_t at = out.count;
+  for (std::size_t k = in.begin; k < in.end; k += kLanes) {
+    const __mmask8 valid = in.end - k >= kLanes ? 0xFF : static_cast<__mmask8>((1u << (in.end - k)) - 1);
+    const __m256i iv = _mm256_maskz_loadu_epi32(valid, in.pair_i + k);
+    const __m256i jv = _mm256_maskz_loadu_epi32(valid, in.pair_j + k);
+    const __m256i io = _mm256_mullo_epi32(iv, stride), jo = _mm256_mullo_epi32(jv, stride);
+    const __m512d ax = _mm512_i32gather_pd(io, base, 8), ay = _mm512_i32gather_pd(io, base + 1, 8);
+    const __m512d az = _mm512_i32gather_pd(io, base + 2, 8), ar = _mm512_i32gather_pd(io, base + 3, 8);
+    const __m512d bx = _mm512_i32gather_pd(jo, base, 8), by = _mm512_i32gather_pd(jo, base + 1, 8);
+    const __m512d bz = _mm512_i32gather_pd(jo, base + 2, 8), br = _mm512_i32gather_pd(jo, base + 3, 8);
+    __m512d dx = sub(ax, bx), dy = sub(ay, by), dz = sub(az, bz);
+    const __mmask8 up = _mm512_cmp_pd_mask(dy, set1(in.half_ly), _CMP_GT_OQ);
+    const __mmask8 down = _mm512_cmp_pd_mask(dy, set1(-in.half_ly), _CMP_LT_OQ) & static_cast<__mmask8>(~up);
+    dy = _mm512_mask_sub_pd(dy, up, dy, set1(in.ly));
+    dx = _mm512_mask_sub_pd(dx, up, dx, set1(in.offset));
+    dy = _mm512_mask_add_pd(dy, down, dy, set1(in.ly));
+    dx = _mm512_mask_add_pd(dx, down, dx, set1(in.offset));
+    const __m512d dvx = _mm512_mask_blend_pd(down, _mm512_maskz_mov_pd(up, set1(-in.jump)), set1(in.jump));
+    dx = wrap(dx, in.lx, inv_lx);
+    dz = wrap(dz, in.lz, inv_lz);
+    const __m512d reach = add(add(ar, br), set1(in.h_max));
+    const __m512d r2 = dot3(dx, dy, dz, dx, dy, dz);
+    const __mmask8 maybe =
+        _mm512_cmp_pd_mask(r2, mul(mul(reach, reach), set1(1.0 + 1e-9)), _CMP_NGT_UQ) & valid;
+    if (!maybe) continue;
+    const __m512d h = sub(sub(_mm512_sqrt_pd(r2), ar), br);
+    const __mmask8 keep = _mm512_cmp_pd_mask(h, set1(in.h_max), _CMP_NGT_UQ) & maybe;
+    _mm256_mask_compressstoreu_epi32(out.i + at, keep, iv);
+    _mm256_mask_compressstoreu_epi32(out.j + at, keep, jv);
+    _mm512_mask_compressstoreu_pd(out.dx + at, keep, dx);
+    _mm512_mask_compressstoreu_pd(out.dy + at, keep, dy);
+    _mm512_mask_compressstoreu_pd(out.dz + at, keep, dz);
+    _mm512_mask_compressstoreu_pd(out.dvx + at, keep, dvx);
+    _mm512_mask_compressstoreu_pd(out.ri + at, keep, ar);
+    _mm512_mask_compressstoreu_pd(out.rj + at, keep, br);
+    at += static_cast<std::size_t>(__builtin_popcount(keep));
+  }
+  out.count = at;
+}
+
+void values(const PairValues& p) {
+  const __m512d one = set1(1.0), k6 = set1(p.k6), h_min = set1(p.h_min);
+  for (std::size_t k = 0; k < p.count; k += kLanes) {
+    const __mmask8 m = p.count - k >= kLanes ? 0xFF : static_cast<__mmask8>((1u << (p.count - k)) - 1);
+    const __m512d dx = _mm512_maskz_loadu_pd(m, p.dx + k), dy = _mm512_maskz_loadu_pd(m, p.dy + k);
+    const __m512d dz = _mm512_maskz_loadu_pd(m, p.dz + k);
+    // Padding lanes: unit distance and radii (no division by zero).
+    const __m512d ri = _mm512_mask_loadu_pd(one, m, p.ri + k), rj = _mm512_mask_loadu_pd(one, m, p.rj + k);
+    const __m512d dist = _mm512_mask_sqrt_pd(one, m, dot3(dx, dy, dz, dx, dy, dz));
+    const __m512d h = sub(sub(dist, ri), rj);
+    const __m512d inv = _mm512_div_pd(one, dist);
+    const __m512d nx = mul(dx, inv);
+    _mm512_mask_storeu_pd(p.nx + k, m, nx);
+    _mm512_mask_storeu_pd(p.ny + k, m, mul(dy, inv));
+    _mm512_mask_storeu_pd(p.nz + k, m, mul(dz, inv));
+    const __m512d a = _mm512_div_pd(mul(ri, rj), add(ri, rj));
+    // (h < h_min ? h_min : h), as MAXPD picks its second operand unless the first is greater.
+    _mm512_mask_storeu_pd(p.c + k, m, _mm512_div_pd(mul(mul(k6, a), a), _mm512_max_pd(h_min, h)));
+    _mm512_mask_storeu_pd(p.shift + k, m, mul(nx, _mm512_maskz_loadu_pd(m, p.dvx + k)));
+  }
+}
+
+void scale(const double* nx, const double* ny, const double* nz, const double* c, double h, double* gx, double* gy,
+           double* gz, std::size_t count) {
+  const __m512d hv = set1(h);
+  for (std::size_t k = 0; k < count; k += kLanes) {
+    const __mmask8 m = count - k >= kLanes ? 0xFF : static_cast<__mmask8>((1u << (count - k)) - 1);
+    const __m512d g = _mm512_sqrt_pd(mul(hv, _mm512_maskz_loadu_pd(m, c + k)));
+    _mm512_mask_storeu_pd(gx + k, m, mul(g, _mm512_maskz_loadu_pd(m, nx + k)));
+    _mm512_mask_storeu_pd(gy + k, m, mul(g, _mm512_maskz_loadu_pd(m, ny + k)));
+    _mm512_mask_storeu_pd(gz + k, m, mul(g, _mm512_maskz_loadu_pd(m, nz + k)));
+  }
+}
+
+void update(double alpha, const double* s, const double* q, double* x, double* r, const double* inv, double* z,
+            std::size_t stride, double* rr_out, double* rz_out) {
+  const __m512d al = set1(alpha);
+  __m512d rr = _mm512_setzero_pd(), rz = rr;
+  for (std::size_t i = 0; i < stride; i += 2) {
+    // Particles i and i + 1, (x, y, z, 0) each.
+    const std::size_t k = 4 * i;
+    _mm512_storeu_pd(x + k, add(_mm512_loadu_pd(x + k), mul(al, _mm512_loadu_pd(s + k))));
+    const __m512d rv = sub(_mm512_loadu_pd(r + k), mul(al, _mm512_loadu_pd(q + k)));
+    _mm512_storeu_pd(r + k, rv);
+    rr = add(rr, mul(rv, rv));
+    if (!inv) continue;
+    const double* m = inv + 24 * (i / 2);
+    const __m512d rx = _mm512_permutex_pd(rv, 0x00), ry = _mm512_permutex_pd(rv, 0x55),
+                  rzc = _mm512_permutex_pd(rv, 0xAA);
+    const __m512d zv = add(add(mul(_mm512_loadu_pd(m), rx), mul(_mm512_loadu_pd(m + 8), ry)),
+                           mul(_mm512_loadu_pd(m + 16), rzc));
+    _mm512_storeu_pd(z + k, zv);
+    rz = add(rz, mul(rv, zv));
+  }
+  *rr_out = lanes_total(rr);
+  if (inv) *rz_out = lanes_total(rz);
+}
+
+const Kernels kAvx512{screen, values, scale, update};
+
+}  // namespace
+
+const Kernels& avx512_kernels() { return kAvx512; }
+
+}  // namespace grains::lub
