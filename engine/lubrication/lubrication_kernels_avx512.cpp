@@ -35,22 +35,40 @@ GRAINS_INLINE __m512d wrap(__m512d dv, double l, double inv_l) {
   return sub(dv, mul(set1(l), sub(add(t, set1(kMagic)), set1(kMagic))));
 }
 
+// x, y, z and radius of the 8 particles idx[0..7] (each Body starts with them): eight 32-byte
+// rows, transposed in registers (cheaper here than four gathers).
+struct Rows {
+  __m512d x, y, z, r;
+};
+GRAINS_INLINE Rows load_rows(const Body* body, const std::int32_t* idx) {
+  auto row = [&](int l) { return _mm256_loadu_pd(&body[idx[l]].x); };
+  const __m512d r01 = _mm512_insertf64x4(_mm512_castpd256_pd512(row(0)), row(1), 1);
+  const __m512d r23 = _mm512_insertf64x4(_mm512_castpd256_pd512(row(2)), row(3), 1);
+  const __m512d r45 = _mm512_insertf64x4(_mm512_castpd256_pd512(row(4)), row(5), 1);
+  const __m512d r67 = _mm512_insertf64x4(_mm512_castpd256_pd512(row(6)), row(7), 1);
+  const __m512i first = _mm512_setr_epi64(0, 4, 8, 12, 1, 5, 9, 13), second = _mm512_setr_epi64(2, 6, 10, 14, 3, 7, 11, 15);
+  const __m512i lo = _mm512_setr_epi64(0, 1, 2, 3, 8, 9, 10, 11), hi = _mm512_setr_epi64(4, 5, 6, 7, 12, 13, 14, 15);
+  const __m512d xy03 = _mm512_permutex2var_pd(r01, first, r23), xy47 = _mm512_permutex2var_pd(r45, first, r67);
+  const __m512d zr03 = _mm512_permutex2var_pd(r01, second, r23), zr47 = _mm512_permutex2var_pd(r45, second, r67);
+  return {_mm512_permutex2var_pd(xy03, lo, xy47), _mm512_permutex2var_pd(xy03, hi, xy47),
+          _mm512_permutex2var_pd(zr03, lo, zr47), _mm512_permutex2var_pd(zr03, hi, zr47)};
+}
+
 void screen(const ScreenInput& in, ScreenOutput& out) {
-  const double* base = static_cast<const double*>(in.body);  // Body: 16 doubles, x y z radius first
-  constexpr int kStride = sizeof(Body) / sizeof(double);
-  const __m256i stride = _mm256_set1_epi32(kStride);
+  const Body* body = static_cast<const Body*>(in.body);
   const double inv_lx = 1.0 / in.lx, inv_lz = 1.0 / in.lz;
   std::size_t at = out.count;
   for (std::size_t k = in.begin; k < in.end; k += kLanes) {
     const __mmask8 valid = in.end - k >= kLanes ? 0xFF : static_cast<__mmask8>((1u << (in.end - k)) - 1);
     const __m256i iv = _mm256_maskz_loadu_epi32(valid, in.pair_i + k);
     const __m256i jv = _mm256_maskz_loadu_epi32(valid, in.pair_j + k);
-    const __m256i io = _mm256_mullo_epi32(iv, stride), jo = _mm256_mullo_epi32(jv, stride);
-    const __m512d ax = _mm512_i32gather_pd(io, base, 8), ay = _mm512_i32gather_pd(io, base + 1, 8);
-    const __m512d az = _mm512_i32gather_pd(io, base + 2, 8), ar = _mm512_i32gather_pd(io, base + 3, 8);
-    const __m512d bx = _mm512_i32gather_pd(jo, base, 8), by = _mm512_i32gather_pd(jo, base + 1, 8);
-    const __m512d bz = _mm512_i32gather_pd(jo, base + 2, 8), br = _mm512_i32gather_pd(jo, base + 3, 8);
-    __m512d dx = sub(ax, bx), dy = sub(ay, by), dz = sub(az, bz);
+    // Lanes beyond the range read particle 0 and are dropped.
+    alignas(32) std::int32_t ii[kLanes], jj[kLanes];
+    _mm256_store_si256(reinterpret_cast<__m256i*>(ii), iv);
+    _mm256_store_si256(reinterpret_cast<__m256i*>(jj), jv);
+    const Rows a = load_rows(body, ii), b = load_rows(body, jj);
+    const __m512d ar = a.r, br = b.r;
+    __m512d dx = sub(a.x, b.x), dy = sub(a.y, b.y), dz = sub(a.z, b.z);
     const __mmask8 up = _mm512_cmp_pd_mask(dy, set1(in.half_ly), _CMP_GT_OQ);
     const __mmask8 down = _mm512_cmp_pd_mask(dy, set1(-in.half_ly), _CMP_LT_OQ) & static_cast<__mmask8>(~up);
     dy = _mm512_mask_sub_pd(dy, up, dy, set1(in.ly));
