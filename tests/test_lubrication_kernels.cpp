@@ -175,6 +175,28 @@ TEST(LubricationKernels, VectorAndScalarScreeningAgreeOnAnyRange) {
   EXPECT_EQ(g[0][0][0], std::sqrt(0.01 * s.c[0]) * s.nx[0]);
 }
 
+TEST(LubricationKernels, VectorAndScalarDiagonalProductAgree) {
+  REQUIRE_AVX512();
+  std::mt19937_64 rng(6);
+  std::uniform_real_distribution<double> u(-1, 1);
+  const std::size_t n = 4 * 24;
+  std::vector<double> d(n), z(n), v(n);
+  for (auto* a : {&d, &z, &v})
+    for (double& e : *a) e = u(rng);
+  for (bool with_z : {true, false}) {
+    std::vector<double> vs = v, vv = v, os(n), ov(n);
+    const double as = lub::kernels(SimdPath::Scalar).diagonal(d.data(), with_z ? z.data() : nullptr, 0.61, vs.data(),
+                                                               os.data(), n);
+    const double av = lub::kernels(SimdPath::Avx512).diagonal(d.data(), with_z ? z.data() : nullptr, 0.61, vv.data(),
+                                                               ov.data(), n);
+    EXPECT_EQ(vs, vv);
+    EXPECT_EQ(os, ov);
+    EXPECT_EQ(as, av);
+    EXPECT_EQ(vs[7], with_z ? z[7] + 0.61 * v[7] : v[7]);
+    EXPECT_EQ(os[7], d[7] * vs[7]);
+  }
+}
+
 TEST(LubricationKernels, VectorAndScalarUpdateAgree) {
   REQUIRE_AVX512();
   std::mt19937_64 rng(5);

@@ -80,6 +80,17 @@ void scale(const double* nx, const double* ny, const double* nz, const double* c
   }
 }
 
+double diagonal(const double* d, const double* z, double beta, double* v, double* out, std::size_t n) {
+  double acc[kLanes] = {};
+  for (std::size_t k = 0; k < n; k += kLanes)
+    for (std::size_t l = 0; l < kLanes; ++l) {
+      if (z) v[k + l] = z[k + l] + beta * v[k + l];
+      out[k + l] = d[k + l] * v[k + l];
+      acc[l] += v[k + l] * out[k + l];
+    }
+  return reduce8(acc);
+}
+
 void update(double alpha, const double* s, const double* q, double* x, double* r, const double* inv, double* z,
             std::size_t stride, double* rr_out, double* rz_out) {
   double rr[kLanes] = {}, rz[kLanes] = {};
@@ -104,7 +115,7 @@ void update(double alpha, const double* s, const double* q, double* x, double* r
   if (inv) *rz_out = reduce8(rz);
 }
 
-const Kernels kScalar{screen, values, scale, update};
+const Kernels kScalar{screen, values, scale, diagonal, update};
 
 }  // namespace
 

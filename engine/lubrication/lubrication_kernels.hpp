@@ -54,6 +54,9 @@ struct Kernels {
   // g = sqrt(h c) n for pairs [0, count).
   void (*scale)(const double* nx, const double* ny, const double* nz, const double* c, double h, double* gx,
                 double* gy, double* gz, std::size_t count);
+  // The diagonal part of the product over n doubles (4 per particle): with z (not null), first
+  // v = z + beta v; then out = d v. Returns v . out.
+  double (*diagonal)(const double* d, const double* z, double beta, double* v, double* out, std::size_t n);
   // x += alpha s, r -= alpha q (4 stride doubles each); with a block inverse (not null), z = inv r.
   // Returns |r|^2 and, with inv, r . z.
   void (*update)(double alpha, const double* s, const double* q, double* x, double* r, const double* inv, double* z,

@@ -132,6 +132,22 @@ void scale(const double* nx, const double* ny, const double* nz, const double* c
   }
 }
 
+double diagonal(const double* d, const double* z, double beta, double* v, double* out, std::size_t n) {
+  const __m512d b = set1(beta);
+  __m512d acc = _mm512_setzero_pd();
+  for (std::size_t k = 0; k < n; k += kLanes) {
+    __m512d vv = _mm512_loadu_pd(v + k);
+    if (z) {
+      vv = add(_mm512_loadu_pd(z + k), mul(b, vv));
+      _mm512_storeu_pd(v + k, vv);
+    }
+    const __m512d o = mul(_mm512_loadu_pd(d + k), vv);
+    _mm512_storeu_pd(out + k, o);
+    acc = add(acc, mul(vv, o));
+  }
+  return lanes_total(acc);
+}
+
 void update(double alpha, const double* s, const double* q, double* x, double* r, const double* inv, double* z,
             std::size_t stride, double* rr_out, double* rz_out) {
   const __m512d al = set1(alpha);
@@ -156,7 +172,7 @@ void update(double alpha, const double* s, const double* q, double* x, double* r
   if (inv) *rz_out = lanes_total(rz);
 }
 
-const Kernels kAvx512{screen, values, scale, update};
+const Kernels kAvx512{screen, values, scale, diagonal, update};
 
 }  // namespace
 

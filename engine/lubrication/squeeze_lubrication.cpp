@@ -91,20 +91,7 @@ void SqueezeLubrication::add_forces(ParticleState& p, const LeesEdwardsBox& box,
 
 double SqueezeLubrication::apply(const double* __restrict diag, const double* __restrict z, double beta,
                                  double* __restrict v, double* __restrict out) const {
-  const std::size_t n = stride_;
-  double vav = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    double* vi = v + 4 * i;
-    if (z)
-      for (int c = 0; c < 3; ++c) vi[c] = z[4 * i + c] + beta * vi[c];
-    const double m = diag[i];
-    const double a = vi[0], b = vi[1], c = vi[2];
-    out[4 * i] = m * a;
-    out[4 * i + 1] = m * b;
-    out[4 * i + 2] = m * c;
-    out[4 * i + 3] = 0;
-    vav += m * (a * a + b * b + c * c);
-  }
+  double vav = kern_->diagonal(diag, z, beta, v, out, 4 * stride_);
   // The pairs come sorted by i (the Verlet list's order): i's share is summed in registers and
   // stored once per run of equal i.
   std::size_t cur = 0;
@@ -184,8 +171,8 @@ void SqueezeLubrication::prepare_solver(const ParticleState& p, double h) {
   const std::size_t n = p.size(), np = pairs_;
   const std::size_t stride = (n + lub::kLanes - 1) / lub::kLanes * lub::kLanes;
   stride_ = stride;
-  diag_.resize(stride);
-  drag_.resize(stride);
+  diag_.resize(4 * stride);
+  drag_.resize(4 * stride);
   blocks_.resize(8 * stride);
   block_inv_.resize(12 * stride);
   // The padding entries (4th component, padding particles) stay zero.
@@ -195,10 +182,14 @@ void SqueezeLubrication::prepare_solver(const ParticleState& p, double h) {
   for (std::size_t i = 0; i < stride; ++i) {
     // Padding particles: unit mass, no pairs.
     const double drag = i < n && p_.stokes_drag ? h * 6.0 * std::numbers::pi * p_.viscosity * p.body[i].radius : 0.0;
-    drag_[i] = drag;
-    diag_[i] = i < n ? p.body[i].mass + drag : 1.0;
+    const double m = i < n ? p.body[i].mass + drag : 1.0;
+    for (int c = 0; c < 3; ++c) {
+      drag_[4 * i + c] = drag;
+      diag_[4 * i + c] = m;
+    }
+    drag_[4 * i + 3] = diag_[4 * i + 3] = 0;
     double* d = &blocks_[8 * i];
-    d[0] = d[3] = d[5] = diag_[i];
+    d[0] = d[3] = d[5] = m;
     d[1] = d[2] = d[4] = d[6] = d[7] = 0;
   }
   for (auto* v : {&gx_, &gy_, &gz_}) v->resize(np + 1);
@@ -289,7 +280,7 @@ void SqueezeLubrication::implicit_update(ParticleState& p, const LeesEdwardsBox&
     x[4 * i] = u.vx;
     x[4 * i + 1] = u.vy;
     x[4 * i + 2] = u.vz;
-    r[4 * i] = drag_[i] * (box.shear_rate * u.y);
+    r[4 * i] = drag_[4 * i] * (box.shear_rate * u.y);
     r[4 * i + 1] = 0;
     r[4 * i + 2] = 0;
     double dv[3] = {0, 0, 0};

@@ -121,8 +121,8 @@ class SqueezeLubrication {
   std::vector<std::int32_t> crossing_;  // pairs with a shift (across the sheared y boundary)
   // The system M + h R (lubrication_kernels.hpp's layout: particle vectors of 4 doubles per
   // particle for stride_ particles): per pair g = sqrt(h kappa/h_gap) n (its block is g g^T); per
-  // particle its diagonal (m + h drag), h drag alone, its 3x3 diagonal block (xx, xy, xz, yy,
-  // yz, zz, and 2 unused) and the block's inverse.
+  // particle its diagonal (m + h drag) and h drag alone (as vectors: (d, d, d, 0)), its 3x3
+  // diagonal block (xx, xy, xz, yy, yz, zz, and 2 unused) and the block's inverse.
   struct SolverPair {
     std::int32_t i, j;
     double gx, gy, gz;
