@@ -197,6 +197,31 @@ TEST(LubricationKernels, VectorAndScalarDiagonalProductAgree) {
   }
 }
 
+TEST(LubricationKernels, VectorAndScalarPairProductAgree) {
+  REQUIRE_AVX512();
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(-1, 1);
+  const std::size_t n = 40;
+  std::vector<lub::SolverPair> sp;
+  for (std::int32_t i = 0; i < static_cast<std::int32_t>(n); ++i)
+    for (std::int32_t j = i + 1; j < static_cast<std::int32_t>(n); j += 1 + static_cast<std::int32_t>(rng() % 9))
+      sp.push_back({u(rng), u(rng), u(rng), i, j});
+  std::vector<double> v(4 * n), base(4 * n);
+  for (std::size_t k = 0; k < 4 * n; ++k) {
+    v[k] = k % 4 == 3 ? 0.0 : u(rng);
+    base[k] = k % 4 == 3 ? 0.0 : u(rng);
+  }
+  std::vector<double> os = base, ov = base;
+  const double ws = lub::kernels(SimdPath::Scalar).pairs(sp.data(), sp.size(), v.data(), os.data());
+  const double wv = lub::kernels(SimdPath::Avx512).pairs(sp.data(), sp.size(), v.data(), ov.data());
+  EXPECT_EQ(ws, wv);
+  EXPECT_EQ(os, ov);
+  // And what it computes: out - base = R v, v . R v = the sum of w^2.
+  double vrv = 0;
+  for (std::size_t k = 0; k < 4 * n; ++k) vrv += v[k] * (os[k] - base[k]);
+  EXPECT_NEAR(vrv, ws, 1e-12 * std::fabs(ws));
+}
+
 TEST(LubricationKernels, VectorAndScalarUpdateAgree) {
   REQUIRE_AVX512();
   std::mt19937_64 rng(5);

@@ -91,6 +91,45 @@ double diagonal(const double* d, const double* z, double beta, double* v, double
   return reduce8(acc);
 }
 
+double pairs(const SolverPair* __restrict sp, std::size_t count, const double* __restrict v, double* __restrict out) {
+  // i's share is summed in registers and stored once per run of equal i.
+  double vav = 0;
+  std::size_t cur = 0;
+  double vi[3] = {0, 0, 0}, acc[3] = {0, 0, 0};
+  bool open = false;
+  for (std::size_t k = 0; k < count; ++k) {
+    const SolverPair& e = sp[k];
+    const std::size_t i = 4 * static_cast<std::size_t>(e.i), j = 4 * static_cast<std::size_t>(e.j);
+    if (!open || i != cur) {
+      if (open) {
+        out[cur] += acc[0];
+        out[cur + 1] += acc[1];
+        out[cur + 2] += acc[2];
+      }
+      cur = i;
+      open = true;
+      vi[0] = v[i];
+      vi[1] = v[i + 1];
+      vi[2] = v[i + 2];
+      acc[0] = acc[1] = acc[2] = 0;
+    }
+    const double w = e.gx * (vi[0] - v[j]) + e.gy * (vi[1] - v[j + 1]) + e.gz * (vi[2] - v[j + 2]);
+    vav += w * w;
+    acc[0] += w * e.gx;
+    acc[1] += w * e.gy;
+    acc[2] += w * e.gz;
+    out[j] -= w * e.gx;
+    out[j + 1] -= w * e.gy;
+    out[j + 2] -= w * e.gz;
+  }
+  if (open) {
+    out[cur] += acc[0];
+    out[cur + 1] += acc[1];
+    out[cur + 2] += acc[2];
+  }
+  return vav;
+}
+
 void update(double alpha, const double* s, const double* q, double* x, double* r, const double* inv, double* z,
             std::size_t stride, double* rr_out, double* rz_out) {
   double rr[kLanes] = {}, rz[kLanes] = {};
@@ -115,7 +154,7 @@ void update(double alpha, const double* s, const double* q, double* x, double* r
   if (inv) *rz_out = reduce8(rz);
 }
 
-const Kernels kScalar{screen, values, scale, diagonal, update};
+const Kernels kScalar{screen, values, scale, diagonal, pairs, update};
 
 }  // namespace
 

@@ -23,6 +23,13 @@ inline double reduce8(const double* a) { return ((a[0] + a[1]) + (a[2] + a[3])) 
 // Entry of the inverse block of particle i: row a, column c (symmetric).
 inline std::size_t block_entry(std::size_t i, int a, int c) { return 24 * (i / 2) + 8 * c + 4 * (i % 2) + a; }
 
+// A pair of the product: its block is g g^T (g first: one 32-byte row holds g and the indices).
+struct SolverPair {
+  double gx, gy, gz;
+  std::int32_t i, j;
+};
+static_assert(sizeof(SolverPair) == 32, "SolverPair must stay 32 bytes");
+
 // The Verlet list screened for lubricated pairs: pairs k in [begin, end) with
 // h = |d| - r_i - r_j <= h_max (d: minimum image of x_i - x_j), in list order, appended at
 // `count`; for each, i, j, d, r_i, r_j and dvx (the Lees-Edwards velocity shift of j's image).
@@ -57,6 +64,9 @@ struct Kernels {
   // The diagonal part of the product over n doubles (4 per particle): with z (not null), first
   // v = z + beta v; then out = d v. Returns v . out.
   double (*diagonal)(const double* d, const double* z, double beta, double* v, double* out, std::size_t n);
+  // The pair part of the product, pairs sorted by i: out_i += sum g (g . (v_i - v_j)), out_j
+  // likewise; returns sum (g . (v_i - v_j))^2 (= v . R v).
+  double (*pairs)(const SolverPair* pairs, std::size_t count, const double* v, double* out);
   // x += alpha s, r -= alpha q (4 stride doubles each); with a block inverse (not null), z = inv r.
   // Returns |r|^2 and, with inv, r . z.
   void (*update)(double alpha, const double* s, const double* q, double* x, double* r, const double* inv, double* z,

@@ -148,6 +148,39 @@ double diagonal(const double* d, const double* z, double beta, double* v, double
   return lanes_total(acc);
 }
 
+double pairs(const SolverPair* __restrict sp, std::size_t count, const double* __restrict v, double* __restrict out) {
+  // The scalar loop with each particle's (x, y, z, 0) as one 4-wide vector: the same products
+  // and sums, w summed as (x + y) + z like the scalar dot product. (The unused 4th entries get
+  // signed zeros, which no result reads.)
+  double vav = 0;
+  std::size_t cur = 0;
+  const __m256d zero = _mm256_setzero_pd();
+  __m256d vi = zero, acc = zero;
+  bool open = false;
+  for (std::size_t k = 0; k < count; ++k) {
+    const SolverPair& e = sp[k];
+    const std::size_t i = 4 * static_cast<std::size_t>(e.i), j = 4 * static_cast<std::size_t>(e.j);
+    if (!open || i != cur) {
+      if (open) _mm256_storeu_pd(out + cur, _mm256_add_pd(_mm256_loadu_pd(out + cur), acc));
+      cur = i;
+      open = true;
+      vi = _mm256_loadu_pd(v + i);
+      acc = zero;
+    }
+    const __m256d g = _mm256_blend_pd(zero, _mm256_loadu_pd(&e.gx), 0x7);
+    const __m256d pr = _mm256_mul_pd(g, _mm256_sub_pd(vi, _mm256_loadu_pd(v + j)));
+    const __m128d xy = _mm256_castpd256_pd128(pr);
+    const __m128d ws = _mm_add_sd(_mm_add_sd(xy, _mm_unpackhi_pd(xy, xy)), _mm256_extractf128_pd(pr, 1));
+    const double w = _mm_cvtsd_f64(ws);
+    vav += w * w;
+    const __m256d t = _mm256_mul_pd(_mm256_broadcastsd_pd(ws), g);
+    acc = _mm256_add_pd(acc, t);
+    _mm256_storeu_pd(out + j, _mm256_sub_pd(_mm256_loadu_pd(out + j), t));
+  }
+  if (open) _mm256_storeu_pd(out + cur, _mm256_add_pd(_mm256_loadu_pd(out + cur), acc));
+  return vav;
+}
+
 void update(double alpha, const double* s, const double* q, double* x, double* r, const double* inv, double* z,
             std::size_t stride, double* rr_out, double* rz_out) {
   const __m512d al = set1(alpha);
@@ -172,7 +205,7 @@ void update(double alpha, const double* s, const double* q, double* x, double* r
   if (inv) *rz_out = lanes_total(rz);
 }
 
-const Kernels kAvx512{screen, values, scale, diagonal, update};
+const Kernels kAvx512{screen, values, scale, diagonal, pairs, update};
 
 }  // namespace
 

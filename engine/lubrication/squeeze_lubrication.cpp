@@ -92,42 +92,8 @@ void SqueezeLubrication::add_forces(ParticleState& p, const LeesEdwardsBox& box,
 double SqueezeLubrication::apply(const double* __restrict diag, const double* __restrict z, double beta,
                                  double* __restrict v, double* __restrict out) const {
   double vav = kern_->diagonal(diag, z, beta, v, out, 4 * stride_);
-  // The pairs come sorted by i (the Verlet list's order): i's share is summed in registers and
-  // stored once per run of equal i.
-  std::size_t cur = 0;
-  double vi[3] = {0, 0, 0}, acc[3] = {0, 0, 0};
-  bool open = false;
-  for (const SolverPair& e : sp_) {
-    const std::size_t i = 4 * static_cast<std::size_t>(e.i), j = 4 * static_cast<std::size_t>(e.j);
-    if (!open || i != cur) {
-      if (open) {
-        out[cur] += acc[0];
-        out[cur + 1] += acc[1];
-        out[cur + 2] += acc[2];
-      }
-      cur = i;
-      open = true;
-      vi[0] = v[i];
-      vi[1] = v[i + 1];
-      vi[2] = v[i + 2];
-      acc[0] = acc[1] = acc[2] = 0;
-    }
-    // The pair's block is h c n n^T = g g^T.
-    const double w = e.gx * (vi[0] - v[j]) + e.gy * (vi[1] - v[j + 1]) + e.gz * (vi[2] - v[j + 2]);
-    vav += w * w;
-    acc[0] += w * e.gx;
-    acc[1] += w * e.gy;
-    acc[2] += w * e.gz;
-    out[j] -= w * e.gx;
-    out[j + 1] -= w * e.gy;
-    out[j + 2] -= w * e.gz;
-  }
-  if (open) {
-    out[cur] += acc[0];
-    out[cur + 1] += acc[1];
-    out[cur + 2] += acc[2];
-  }
-  return vav;
+  // The pairs come sorted by i (the Verlet list's order).
+  return vav + kern_->pairs(sp_.data(), sp_.size(), v, out);
 }
 
 double SqueezeLubrication::precondition_sgs(const double* __restrict r, double* __restrict z) const {
@@ -198,7 +164,7 @@ void SqueezeLubrication::prepare_solver(const ParticleState& p, double h) {
   crossing_.clear();
   for (std::size_t k = 0; k < np; ++k) {
     const double x = gx_[k], y = gy_[k], z = gz_[k];
-    sp_[k] = {pi_[k], pj_[k], x, y, z};
+    sp_[k] = {x, y, z, pi_[k], pj_[k]};
     if (shift_[k] != 0) crossing_.push_back(static_cast<std::int32_t>(k));
     const double add[6] = {x * x, x * y, x * z, y * y, y * z, z * z};
     double* di = &blocks_[8 * static_cast<std::size_t>(pi_[k])];

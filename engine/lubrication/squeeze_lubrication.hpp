@@ -123,11 +123,7 @@ class SqueezeLubrication {
   // particle for stride_ particles): per pair g = sqrt(h kappa/h_gap) n (its block is g g^T); per
   // particle its diagonal (m + h drag) and h drag alone (as vectors: (d, d, d, 0)), its 3x3
   // diagonal block (xx, xy, xz, yy, yz, zz, and 2 unused) and the block's inverse.
-  struct SolverPair {
-    std::int32_t i, j;
-    double gx, gy, gz;
-  };
-  std::vector<SolverPair> sp_;
+  std::vector<lub::SolverPair> sp_;
   std::size_t stride_ = 0;
   std::vector<double> diag_, drag_, blocks_, block_inv_;
   // Work vectors (kept between steps: no allocation in the step loop).
