@@ -222,6 +222,49 @@ TEST(LubricationKernels, VectorAndScalarPairProductAgree) {
   EXPECT_NEAR(vrv, ws, 1e-12 * std::fabs(ws));
 }
 
+TEST(LubricationKernels, VectorAndScalarBlocksAndInversesAgree) {
+  REQUIRE_AVX512();
+  std::mt19937_64 rng(8);
+  std::uniform_real_distribution<double> u(-1, 1);
+  const std::size_t n = 32, np = 90;
+  std::vector<double> gx(np), gy(np), gz(np);
+  std::vector<std::int32_t> pi(np), pj(np);
+  for (std::size_t k = 0; k < np; ++k) {
+    gx[k] = u(rng), gy[k] = u(rng), gz[k] = u(rng);
+    pi[k] = static_cast<std::int32_t>(rng() % (n - 1));
+    pj[k] = pi[k] + 1 + static_cast<std::int32_t>(rng() % (n - 1 - pi[k]));
+  }
+  std::vector<double> blocks0(8 * n, 0.0);
+  for (std::size_t i = 0; i < n; ++i) blocks0[8 * i] = blocks0[8 * i + 3] = blocks0[8 * i + 5] = 1.0 + 0.1 * i;
+  std::vector<double> blocks[2], inv[2];
+  std::vector<lub::SolverPair> sp[2];
+  for (int p = 0; p < 2; ++p) {
+    const lub::Kernels& k = lub::kernels(p ? SimdPath::Avx512 : SimdPath::Scalar);
+    blocks[p] = blocks0;
+    sp[p].resize(np);
+    inv[p].assign(12 * n, -1.0);
+    k.pair_blocks(gx.data(), gy.data(), gz.data(), pi.data(), pj.data(), np, sp[p].data(), blocks[p].data());
+    k.block_inverse(blocks[p].data(), inv[p].data(), n);
+  }
+  EXPECT_EQ(blocks[0], blocks[1]);
+  EXPECT_EQ(inv[0], inv[1]);
+  for (std::size_t k = 0; k < np; ++k) {
+    EXPECT_EQ(sp[0][k].gx, sp[1][k].gx);
+    EXPECT_EQ(sp[0][k].j, sp[1][k].j);
+  }
+  // The inverse is one: B^-1 B = I for particle 5.
+  const std::size_t i = 5;
+  const double* d = &blocks[0][8 * i];
+  const double b[3][3] = {{d[0], d[1], d[2]}, {d[1], d[3], d[4]}, {d[2], d[4], d[5]}};
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) {
+      double e = 0;
+      for (int m = 0; m < 3; ++m) e += inv[0][lub::block_entry(i, r, m)] * b[m][c];
+      EXPECT_NEAR(e, r == c ? 1.0 : 0.0, 1e-12);
+    }
+  EXPECT_EQ(inv[0][lub::block_entry(i, 3, 1)], 0.0);
+}
+
 TEST(LubricationKernels, VectorAndScalarUpdateAgree) {
   REQUIRE_AVX512();
   std::mt19937_64 rng(5);

@@ -80,6 +80,36 @@ void scale(const double* nx, const double* ny, const double* nz, const double* c
   }
 }
 
+void pair_blocks(const double* gx, const double* gy, const double* gz, const std::int32_t* pi, const std::int32_t* pj,
+                 std::size_t count, SolverPair* sp, double* blocks) {
+  for (std::size_t k = 0; k < count; ++k) {
+    const double x = gx[k], y = gy[k], z = gz[k];
+    sp[k] = {x, y, z, pi[k], pj[k]};
+    const double add[6] = {x * x, x * y, x * z, y * y, y * z, z * z};
+    double* di = blocks + 8 * static_cast<std::size_t>(pi[k]);
+    double* dj = blocks + 8 * static_cast<std::size_t>(pj[k]);
+    for (int c = 0; c < 6; ++c) {
+      di[c] += add[c];
+      dj[c] += add[c];
+    }
+  }
+}
+
+void block_inverse(const double* blocks, double* inv, std::size_t stride) {
+  for (std::size_t i = 0; i < stride; ++i) {
+    const double* d = blocks + 8 * i;
+    const double a = d[0], b = d[1], c = d[2], e = d[3], f = d[4], g = d[5];
+    // Cofactors of the symmetric positive definite block [[a b c] [b e f] [c f g]].
+    const double c00 = e * g - f * f, c01 = c * f - b * g, c02 = b * f - c * e;
+    const double c11 = a * g - c * c, c12 = b * c - a * f, c22 = a * e - b * b;
+    const double inv_det = 1.0 / (a * c00 + b * c01 + c * c02);
+    const double m[3][3] = {{c00, c01, c02}, {c01, c11, c12}, {c02, c12, c22}};
+    for (int r = 0; r < 3; ++r)
+      for (int k = 0; k < 3; ++k) inv[block_entry(i, r, k)] = m[r][k] * inv_det;
+    for (int k = 0; k < 3; ++k) inv[block_entry(i, 3, k)] = 0;
+  }
+}
+
 double diagonal(const double* d, const double* z, double beta, double* v, double* out, std::size_t n) {
   double acc[kLanes] = {};
   for (std::size_t k = 0; k < n; k += kLanes)
@@ -154,7 +184,7 @@ void update(double alpha, const double* s, const double* q, double* x, double* r
   if (inv) *rz_out = reduce8(rz);
 }
 
-const Kernels kScalar{screen, values, scale, diagonal, pairs, update};
+const Kernels kScalar{screen, values, scale, pair_blocks, block_inverse, diagonal, pairs, update};
 
 }  // namespace
 

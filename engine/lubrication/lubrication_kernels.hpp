@@ -61,6 +61,12 @@ struct Kernels {
   // g = sqrt(h c) n for pairs [0, count).
   void (*scale)(const double* nx, const double* ny, const double* nz, const double* c, double h, double* gx,
                 double* gy, double* gz, std::size_t count);
+  // The product's pair records sp[k] = (g, i, j) for pairs [0, count), and each pair's g g^T added
+  // to both members' blocks (8 doubles per particle: xx, xy, xz, yy, yz, zz, 0, 0).
+  void (*pair_blocks)(const double* gx, const double* gy, const double* gz, const std::int32_t* pi,
+                      const std::int32_t* pj, std::size_t count, SolverPair* sp, double* blocks);
+  // The inverses of the blocks of particles [0, stride) into block_entry's layout.
+  void (*block_inverse)(const double* blocks, double* inv, std::size_t stride);
   // The diagonal part of the product over n doubles (4 per particle): with z (not null), first
   // v = z + beta v; then out = d v. Returns v . out.
   double (*diagonal)(const double* d, const double* z, double beta, double* v, double* out, std::size_t n);

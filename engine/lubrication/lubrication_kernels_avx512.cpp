@@ -132,6 +132,60 @@ void scale(const double* nx, const double* ny, const double* nz, const double* c
   }
 }
 
+void pair_blocks(const double* gx, const double* gy, const double* gz, const std::int32_t* pi, const std::int32_t* pj,
+                 std::size_t count, SolverPair* sp, double* blocks) {
+  // A block's 8 doubles as two 4-wide vectors: (xx, xy, xz, yy) and (yz, zz, 0, 0).
+  const __m256d zero = _mm256_setzero_pd();
+  for (std::size_t k = 0; k < count; ++k) {
+    const double x = gx[k], y = gy[k], z = gz[k];
+    sp[k] = {x, y, z, pi[k], pj[k]};
+    const __m256d lo = _mm256_mul_pd(_mm256_setr_pd(x, x, x, y), _mm256_setr_pd(x, y, z, y));
+    const __m256d hi = _mm256_mul_pd(_mm256_setr_pd(y, z, 0, 0), _mm256_setr_pd(z, z, 0, 0));
+    double* di = blocks + 8 * static_cast<std::size_t>(pi[k]);
+    double* dj = blocks + 8 * static_cast<std::size_t>(pj[k]);
+    _mm256_storeu_pd(di, _mm256_add_pd(_mm256_loadu_pd(di), lo));
+    _mm256_storeu_pd(di + 4, _mm256_add_pd(_mm256_loadu_pd(di + 4), _mm256_blend_pd(zero, hi, 0x3)));
+    _mm256_storeu_pd(dj, _mm256_add_pd(_mm256_loadu_pd(dj), lo));
+    _mm256_storeu_pd(dj + 4, _mm256_add_pd(_mm256_loadu_pd(dj + 4), _mm256_blend_pd(zero, hi, 0x3)));
+  }
+}
+
+// Rows (a_l, b_l, c_l, 0) of particles l = 0..7 from the lane vectors a, b, c, two particles a
+// vector: out[g] = (a_2g, b_2g, c_2g, 0, a_2g+1, b_2g+1, c_2g+1, 0).
+GRAINS_INLINE void columns(__m512d a, __m512d b, __m512d c, __m512d out[4]) {
+  const __m512d zero = _mm512_setzero_pd();
+  const __m512i lo = _mm512_setr_epi64(0, 8, 1, 9, 2, 10, 3, 11), hi = _mm512_setr_epi64(4, 12, 5, 13, 6, 14, 7, 15);
+  const __m512i first = _mm512_setr_epi64(0, 1, 8, 9, 2, 3, 10, 11), second = _mm512_setr_epi64(4, 5, 12, 13, 6, 7, 14, 15);
+  const __m512d ab_lo = _mm512_permutex2var_pd(a, lo, b), ab_hi = _mm512_permutex2var_pd(a, hi, b);
+  const __m512d c0_lo = _mm512_permutex2var_pd(c, lo, zero), c0_hi = _mm512_permutex2var_pd(c, hi, zero);
+  out[0] = _mm512_permutex2var_pd(ab_lo, first, c0_lo);
+  out[1] = _mm512_permutex2var_pd(ab_lo, second, c0_lo);
+  out[2] = _mm512_permutex2var_pd(ab_hi, first, c0_hi);
+  out[3] = _mm512_permutex2var_pd(ab_hi, second, c0_hi);
+}
+
+void block_inverse(const double* blocks, double* inv, std::size_t stride) {
+  const __m512i idx = _mm512_setr_epi64(0, 8, 16, 24, 32, 40, 48, 56);
+  for (std::size_t i = 0; i < stride; i += kLanes) {
+    const double* d = blocks + 8 * i;
+    // Entry e of the 8 particles' blocks (stride 8 doubles).
+    auto entry = [&](int e) { return _mm512_i64gather_pd(idx, d + e, 8); };
+    const __m512d a = entry(0), b = entry(1), c = entry(2), e = entry(3), f = entry(4), g = entry(5);
+    const __m512d c00 = sub(mul(e, g), mul(f, f)), c01 = sub(mul(c, f), mul(b, g)), c02 = sub(mul(b, f), mul(c, e));
+    const __m512d c11 = sub(mul(a, g), mul(c, c)), c12 = sub(mul(b, c), mul(a, f)), c22 = sub(mul(a, e), mul(b, b));
+    const __m512d inv_det = _mm512_div_pd(set1(1.0), dot3(a, b, c, c00, c01, c02));
+    const __m512d m00 = mul(c00, inv_det), m01 = mul(c01, inv_det), m02 = mul(c02, inv_det);
+    const __m512d m11 = mul(c11, inv_det), m12 = mul(c12, inv_det), m22 = mul(c22, inv_det);
+    __m512d col[3][4];
+    columns(m00, m01, m02, col[0]);
+    columns(m01, m11, m12, col[1]);
+    columns(m02, m12, m22, col[2]);
+    double* out = inv + 24 * (i / 2);
+    for (int p = 0; p < 4; ++p)
+      for (int k = 0; k < 3; ++k) _mm512_storeu_pd(out + 24 * p + 8 * k, col[k][p]);
+  }
+}
+
 double diagonal(const double* d, const double* z, double beta, double* v, double* out, std::size_t n) {
   const __m512d b = set1(beta);
   __m512d acc = _mm512_setzero_pd();
@@ -205,7 +259,7 @@ void update(double alpha, const double* s, const double* q, double* x, double* r
   if (inv) *rz_out = lanes_total(rz);
 }
 
-const Kernels kAvx512{screen, values, scale, diagonal, pairs, update};
+const Kernels kAvx512{screen, values, scale, pair_blocks, block_inverse, diagonal, pairs, update};
 
 }  // namespace
 

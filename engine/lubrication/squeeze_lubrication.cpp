@@ -161,32 +161,11 @@ void SqueezeLubrication::prepare_solver(const ParticleState& p, double h) {
   for (auto* v : {&gx_, &gy_, &gz_}) v->resize(np + 1);
   kern_->scale(nx_.data(), ny_.data(), nz_.data(), c_.data(), h, gx_.data(), gy_.data(), gz_.data(), np);
   sp_.resize(np);
+  kern_->pair_blocks(gx_.data(), gy_.data(), gz_.data(), pi_.data(), pj_.data(), np, sp_.data(), blocks_.data());
   crossing_.clear();
-  for (std::size_t k = 0; k < np; ++k) {
-    const double x = gx_[k], y = gy_[k], z = gz_[k];
-    sp_[k] = {x, y, z, pi_[k], pj_[k]};
+  for (std::size_t k = 0; k < np; ++k)
     if (shift_[k] != 0) crossing_.push_back(static_cast<std::int32_t>(k));
-    const double add[6] = {x * x, x * y, x * z, y * y, y * z, z * z};
-    double* di = &blocks_[8 * static_cast<std::size_t>(pi_[k])];
-    double* dj = &blocks_[8 * static_cast<std::size_t>(pj_[k])];
-    for (int c = 0; c < 6; ++c) {
-      di[c] += add[c];
-      dj[c] += add[c];
-    }
-  }
-  double* inv = block_inv_.data();
-  for (std::size_t i = 0; i < stride; ++i) {
-    const double* d = &blocks_[8 * i];
-    const double a = d[0], b = d[1], c = d[2], e = d[3], f = d[4], g = d[5];
-    // Cofactors of the symmetric positive definite block [[a b c] [b e f] [c f g]].
-    const double c00 = e * g - f * f, c01 = c * f - b * g, c02 = b * f - c * e;
-    const double c11 = a * g - c * c, c12 = b * c - a * f, c22 = a * e - b * b;
-    const double inv_det = 1.0 / (a * c00 + b * c01 + c * c02);
-    const double m[3][3] = {{c00, c01, c02}, {c01, c11, c12}, {c02, c12, c22}};
-    for (int r = 0; r < 3; ++r)
-      for (int k = 0; k < 3; ++k) inv[lub::block_entry(i, r, k)] = m[r][k] * inv_det;
-    for (int k = 0; k < 3; ++k) inv[lub::block_entry(i, 3, k)] = 0;
-  }
+  kern_->block_inverse(blocks_.data(), block_inv_.data(), stride);
   if (p_.preconditioner == LubricationParams::Preconditioner::SymmetricGaussSeidel) {
     auto build = [&](bool lower, std::vector<std::int32_t>& start, std::vector<SgsEntry>& entries) {
       start.assign(stride + 1, 0);
