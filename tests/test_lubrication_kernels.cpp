@@ -182,7 +182,7 @@ TEST(LubricationKernels, VectorAndScalarDiagonalProductAgree) {
   const std::size_t n = 4 * 24;
   std::vector<double> d(n), z(n), v(n);
   for (auto* a : {&d, &z, &v})
-    for (double& e : *a) e = u(rng);
+    for (std::size_t k = 0; k < n; ++k) (*a)[k] = k % 4 == 3 ? 0.0 : u(rng);  // (x, y, z, 0) per particle
   for (bool with_z : {true, false}) {
     std::vector<double> vs = v, vv = v, os(n), ov(n);
     const double as = lub::kernels(SimdPath::Scalar).diagonal(d.data(), with_z ? z.data() : nullptr, 0.61, vs.data(),
@@ -271,8 +271,9 @@ TEST(LubricationKernels, VectorAndScalarUpdateAgree) {
   std::uniform_real_distribution<double> u(-1, 1);
   const std::size_t stride = 24;
   std::vector<double> s(4 * stride), q(4 * stride), x(4 * stride), r(4 * stride), inv(12 * stride);
-  for (auto* v : {&s, &q, &x, &r, &inv})
-    for (double& e : *v) e = u(rng);
+  for (auto* v : {&s, &q, &x, &r})
+    for (std::size_t k = 0; k < v->size(); ++k) (*v)[k] = k % 4 == 3 ? 0.0 : u(rng);  // (x, y, z, 0) per particle
+  for (std::size_t k = 0; k < inv.size(); ++k) inv[k] = k % 4 == 3 ? 0.0 : u(rng);  // (row 3 of the blocks: 0)
   for (bool with_inv : {true, false}) {
     std::vector<double> xs = x, rs = r, zs(4 * stride), xv = x, rv = r, zv(4 * stride);
     double rr[2] = {0, 0}, rz[2] = {0, 0};

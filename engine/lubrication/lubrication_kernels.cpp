@@ -110,15 +110,26 @@ void block_inverse(const double* blocks, double* inv, std::size_t stride) {
   }
 }
 
-double diagonal(const double* d, const double* z, double beta, double* v, double* out, std::size_t n) {
+// The scalar loops below go particle by particle over x, y, z only: the 4th entries (always
+// zero) are left alone, and their lanes (3 and 7) of the sums stay zero, where the vector path
+// adds signed zeros: no result differs.
+template <bool kZ>
+double diagonal_impl(const double* __restrict d, const double* __restrict z, double beta, double* __restrict v,
+                     double* __restrict out, std::size_t n) {
   double acc[kLanes] = {};
   for (std::size_t k = 0; k < n; k += kLanes)
-    for (std::size_t l = 0; l < kLanes; ++l) {
-      if (z) v[k + l] = z[k + l] + beta * v[k + l];
-      out[k + l] = d[k + l] * v[k + l];
-      acc[l] += v[k + l] * out[k + l];
-    }
+    for (std::size_t h = 0; h < kLanes; h += 4)
+      for (std::size_t c = 0; c < 3; ++c) {
+        const std::size_t e = k + h + c;
+        if constexpr (kZ) v[e] = z[e] + beta * v[e];
+        out[e] = d[e] * v[e];
+        acc[h + c] += v[e] * out[e];
+      }
   return reduce8(acc);
+}
+
+double diagonal(const double* d, const double* z, double beta, double* v, double* out, std::size_t n) {
+  return z ? diagonal_impl<true>(d, z, beta, v, out, n) : diagonal_impl<false>(d, z, beta, v, out, n);
 }
 
 double pairs(const SolverPair* __restrict sp, std::size_t count, const double* __restrict v, double* __restrict out) {
@@ -160,28 +171,48 @@ double pairs(const SolverPair* __restrict sp, std::size_t count, const double* _
   return vav;
 }
 
-void update(double alpha, const double* s, const double* q, double* x, double* r, const double* inv, double* z,
-            std::size_t stride, double* rr_out, double* rz_out) {
+template <bool kS, bool kInv>
+void update_impl(double alpha, const double* __restrict s, const double* __restrict q, double* __restrict x,
+                 double* __restrict r, const double* __restrict inv, double* __restrict z, std::size_t stride,
+                 double* rr_out, double* rz_out) {
   double rr[kLanes] = {}, rz[kLanes] = {};
   for (std::size_t i = 0; i < stride; i += 2) {
-    // Particles i and i + 1: 8 entries, one lane each.
+    // Particles i and i + 1: lanes 0-2 and 4-6.
     const std::size_t k0 = 4 * i;
-    for (std::size_t l = 0; l < kLanes; ++l) {
-      x[k0 + l] += alpha * s[k0 + l];
-      r[k0 + l] -= alpha * q[k0 + l];
-      rr[l] += r[k0 + l] * r[k0 + l];
-    }
-    if (!inv) continue;
-    const double* m = inv + 24 * (i / 2);
-    for (std::size_t l = 0; l < kLanes; ++l) {
-      const std::size_t p = k0 + (l & 4);  // this lane's particle
-      const double zl = m[l] * r[p] + m[8 + l] * r[p + 1] + m[16 + l] * r[p + 2];
-      z[k0 + l] = zl;
-      rz[l] += r[k0 + l] * zl;
+    for (std::size_t h = 0; h < kLanes; h += 4)
+      for (std::size_t c = 0; c < 3; ++c) {
+        const std::size_t e = k0 + h + c;
+        if constexpr (kS) x[e] += alpha * s[e];
+        r[e] -= alpha * q[e];
+        rr[h + c] += r[e] * r[e];
+      }
+    if constexpr (kInv) {
+      const double* m = inv + 24 * (i / 2);
+      for (std::size_t h = 0; h < kLanes; h += 4) {
+        const double rx = r[k0 + h], ry = r[k0 + h + 1], rzc = r[k0 + h + 2];
+        for (std::size_t c = 0; c < 3; ++c) {
+          const std::size_t l = h + c;
+          const double zl = m[l] * rx + m[8 + l] * ry + m[16 + l] * rzc;
+          z[k0 + l] = zl;
+          rz[l] += r[k0 + l] * zl;
+        }
+      }
     }
   }
   *rr_out = reduce8(rr);
-  if (inv) *rz_out = reduce8(rz);
+  if constexpr (kInv) *rz_out = reduce8(rz);
+}
+
+void update(double alpha, const double* s, const double* q, double* x, double* r, const double* inv, double* z,
+            std::size_t stride, double* rr, double* rz) {
+  if (s && inv)
+    update_impl<true, true>(alpha, s, q, x, r, inv, z, stride, rr, rz);
+  else if (s)
+    update_impl<true, false>(alpha, s, q, x, r, inv, z, stride, rr, rz);
+  else if (inv)
+    update_impl<false, true>(alpha, s, q, x, r, inv, z, stride, rr, rz);
+  else
+    update_impl<false, false>(alpha, s, q, x, r, inv, z, stride, rr, rz);
 }
 
 const Kernels kScalar{screen, values, scale, pair_blocks, block_inverse, diagonal, pairs, update};
