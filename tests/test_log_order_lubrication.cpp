@@ -231,3 +231,38 @@ TEST(LogOrderLubrication, ExplicitLimitIncludesTheLogTermsAndTheSceneRefusesBeyo
   scene["run"]["dt"] = 0.5 * with_log;
   EXPECT_TRUE(load_scene(scene).lubrication->log_terms);
 }
+
+TEST(LogOrderLubrication, NormalLogTermActsInTheSqueezeSolverWithBothSchemes) {
+  // Two spheres (radii 1, 1.4) approaching along x at gap 0.01: the squeeze force is
+  // (kappa / h + 6 pi eta r_i g2_XA L) w with the log terms, kappa / h without.
+  const double eta = 0.5, gap = 0.01, w = 0.02;
+  for (bool log_terms : {false, true}) {
+    LubricationParams lp;
+    lp.viscosity = eta;
+    lp.log_terms = log_terms;
+    lp.tolerance = 1e-12;
+    ParticleState p;
+    LeesEdwardsBox box{40, 40, 40, 0, 0};
+    add_particle(p, 10, 20, 20, 1.0);
+    add_particle(p, 12.4 + gap, 20, 20, 1.4);
+    p.body[0].vx = w;
+    NeighborList list;
+    list.skin = 0.3;
+    list.sort_particles = false;
+    list.build(p, box, 1);
+    const double a = 1.0 * 1.4 / 2.4;
+    double c = 6 * kPi * eta * a * a / gap;
+    if (log_terms) c += log_order_coefficients(eta, 1.0, 1.4, gap).normal;
+    SqueezeLubrication lub(lp);
+    LubricationStepStats stats;
+    lub.add_forces(p, box, list, false, stats);
+    EXPECT_NEAR(p.force[0].x, -c * w, 1e-12 * c * w) << log_terms;
+    EXPECT_NEAR(p.force[1].x, c * w, 1e-12 * c * w);
+    // Implicit over a step short against m / c: the impulse is the explicit force times h.
+    ParticleState q = p;
+    const double h = 1e-7;
+    lub.invalidate_geometry();
+    lub.implicit_update(q, box, list, h, false, stats);
+    EXPECT_NEAR((q.body[0].vx - w) * q.body[0].mass / h, -c * w, 1e-4 * c * w) << log_terms;
+  }
+}
