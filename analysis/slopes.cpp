@@ -147,8 +147,8 @@ std::vector<IdentityCheck> check_slope_identity(const std::vector<FixedStressCur
 
     // Both quantities for given phi values of the two rows; false when undefined.
     struct Eval {
-      double lgm, dphi_sigma, dphi_rate, predicted, reconstructed;
-      bool same_cell;
+      double lgm = 0, dphi_sigma = 0, dphi_rate = 0, predicted = 0, reconstructed = 0;
+      bool same_cell = false;
     };
     auto cell_of = [&](double x) {
       std::size_t i = 0;

@@ -18,6 +18,7 @@
 #include "lubrication/lubrication_kernels.hpp"
 #include "lubrication/squeeze_lubrication.hpp"
 #include "simulation.hpp"
+#include "support/simd_runs.hpp"
 #include "support/systems.hpp"
 
 using namespace grains;
@@ -335,9 +336,7 @@ TEST(LubricationKernels, WholeWetRunsAreTheSameOnBothPaths) {
   REQUIRE_AVX512();
   const std::string dir = ::testing::TempDir() + "/grains_lubrication_simd_paths";
   std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  const std::string scene = dir + "/scene.json";
-  std::ofstream(scene) << R"({"particles": {"count": 300, "radii": [1.0, 1.4], "number_fractions": [0.5, 0.5],
+  const std::string json = R"({"particles": {"count": 300, "radii": [1.0, 1.4], "number_fractions": [0.5, 0.5],
                                             "seed": 3},
                               "contact": {"stiffness": 1.0, "friction": 0.5, "restitution": 0.5},
                               "protocol": {"type": "fixed_normal_stress", "sigma_yy": 1e-2, "shear_rate": 1e-2,
@@ -345,26 +344,7 @@ TEST(LubricationKernels, WholeWetRunsAreTheSameOnBothPaths) {
                               "lubrication": {"viscosity": 1.0},
                               "run": {"dt": 0.01, "transient_strain": 0.03, "measure_strain": 0.05,
                                       "sample_every_strain": 0.005}})";
-  auto run = [&](const std::string& simd) {
-    const std::string out = dir + "/" + simd;
-    const std::string cmd = "GRAINS_SIMD=" + simd + " " + GRAINS_EXE + " run " + scene + " -q -o " + out + " > /dev/null";
-    EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
-    // Every column but cpu_seconds.
-    std::ifstream in(out + "/timeseries.csv");
-    std::string text, line;
-    int skip = -1;
-    while (std::getline(in, line)) {
-      std::stringstream fields(line);
-      std::string f;
-      for (int c = 0; std::getline(fields, f, ','); ++c) {
-        if (skip < 0 && f == "cpu_seconds") skip = c;
-        if (c != skip) text += f + ",";
-      }
-      text += "\n";
-    }
-    EXPECT_GE(skip, 0);
-    return text;
-  };
+  auto run = [&](const std::string& simd) { return timeseries_with_simd_path(dir, json, simd); };
   const std::string scalar = run("scalar"), vector = run("avx512");
   EXPECT_GT(std::count(scalar.begin(), scalar.end(), '\n'), 10);
   EXPECT_EQ(scalar, vector);

@@ -21,6 +21,7 @@
 #include "io/binary_io.hpp"
 #include "neighbor/neighbor_list.hpp"
 #include "simulation.hpp"
+#include "support/simd_runs.hpp"
 #include "support/systems.hpp"
 
 using namespace grains;
@@ -220,24 +221,14 @@ TEST(PairLoopPaths, WholeRunsAreTheSameOnBothPaths) {
   REQUIRE_AVX512();
   const std::string dir = ::testing::TempDir() + "/grains_simd_paths";
   std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  const std::string scene = dir + "/scene.json";
-  std::ofstream(scene) << R"({"particles": {"count": 300, "radii": [1.0, 1.4], "number_fractions": [0.5, 0.5],
+  const std::string json = R"({"particles": {"count": 300, "radii": [1.0, 1.4], "number_fractions": [0.5, 0.5],
                                             "seed": 3},
                               "contact": {"stiffness": 1.0, "friction": 0.5, "restitution": 0.5},
                               "protocol": {"type": "fixed_normal_stress", "sigma_yy": 1e-3, "shear_rate": 1e-2,
                                            "gain": 2.0},
                               "run": {"dt": 0.01, "transient_strain": 0.05, "measure_strain": 0.1,
                                       "sample_every_strain": 0.01}})";
-  auto run = [&](const std::string& simd) {
-    const std::string out = dir + "/" + simd;
-    const std::string cmd = "GRAINS_SIMD=" + simd + " " + GRAINS_EXE + " run " + scene + " -q -o " + out + " > /dev/null";
-    EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
-    std::ifstream in(out + "/timeseries.csv");
-    std::string text, line;
-    while (std::getline(in, line)) text += line.substr(0, line.rfind(',')) + "\n";  // drop cpu_seconds
-    return text;
-  };
+  auto run = [&](const std::string& simd) { return timeseries_with_simd_path(dir, json, simd); };
   const std::string scalar = run("scalar"), vector = run("avx512");
   EXPECT_GT(std::count(scalar.begin(), scalar.end(), '\n'), 10);
   EXPECT_EQ(scalar, vector);

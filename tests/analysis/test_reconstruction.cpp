@@ -263,7 +263,9 @@ TEST(Slopes, IdentityFindsTheNegativeSlopeOfAnSShapedCurve) {
   EXPECT_GE(agree, static_cast<int>(c.size()) - 2) << "the sign may differ only next to a turning point";
   int across = 0;
   for (const IdentityCheck& k : c) {
-    if (k.same_cell) EXPECT_NEAR(k.predicted.mean, k.reconstructed.mean, 1e-9 * std::fabs(k.reconstructed.mean));
+    if (k.same_cell) {
+      EXPECT_NEAR(k.predicted.mean, k.reconstructed.mean, 1e-9 * std::fabs(k.reconstructed.mean));
+    }
     across += !k.same_cell;
   }
   EXPECT_GT(across, 0) << "some segments must span cells, or the check compares a quantity with itself";
