@@ -225,8 +225,11 @@ TEST(Slopes, WindowsWhereMuFallsWithI) {
   }
   EXPECT_EQ(pink, 2) << "one window per Sigma_yy curve";
   // phi falls with I at fixed Sigma_yy everywhere, and with I at fixed rate (compression) too.
-  for (const Window& w : a.windows)
-    if (w.derivative == "dphi_dI") EXPECT_EQ(w.sign, -1) << w.family;
+  for (const Window& w : a.windows) {
+    if (w.derivative == "dphi_dI") {
+      EXPECT_EQ(w.sign, -1) << w.family;
+    }
+  }
 }
 
 TEST(Slopes, IdentityHoldsExactlyForTheLogLinearModel) {
@@ -257,7 +260,9 @@ TEST(Slopes, IdentityFindsTheNegativeSlopeOfAnSShapedCurve) {
   for (const IdentityCheck& k : c) {
     negative += k.reconstructed.mean < 0;
     agree += k.same_sign;
-    if (k.reconstructed.mean < 0) EXPECT_GT(k.dphi_dI_at_rate.mean, 0.0) << "negative slope needs dphi/dI|gdot > 0";
+    if (k.reconstructed.mean < 0) {
+      EXPECT_GT(k.dphi_dI_at_rate.mean, 0.0) << "negative slope needs dphi/dI|gdot > 0";
+    }
   }
   EXPECT_GT(negative, 0);
   EXPECT_GE(agree, static_cast<int>(c.size()) - 2) << "the sign may differ only next to a turning point";
