@@ -129,7 +129,9 @@ TEST_F(CampaignFaults, KilledAtRandomMomentsAndResumedEqualsAStraightRun) {
     p.signal(SIGKILL);
     const int rc = p.wait();
     EXPECT_TRUE(rc == 137 || rc == 0) << rc << p.err();
-    if (std::filesystem::exists(db)) EXPECT_EQ(integrity(db), "ok") << "after kill -9 number " << trial;
+    if (std::filesystem::exists(db)) {
+      EXPECT_EQ(integrity(db), "ok") << "after kill -9 number " << trial;
+    }
   }
   std::string out, err;
   ASSERT_EQ(run_grains({"campaign", "run", campaign_, "--db", db, "-q"}, dir.path("final"), &out, &err), 0) << out << err;
