@@ -149,7 +149,6 @@ void TangentialLubrication::implicit_update(ParticleState& p, const LeesEdwardsB
       rz = rz_new;
     }
   }
-  last_iterations_ = it;
   ++solves_;
   total_iterations_ += it;
   if (with_stress) {

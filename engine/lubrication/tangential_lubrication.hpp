@@ -42,7 +42,6 @@ class TangentialLubrication {
 
   long solves() const { return solves_; }
   long total_iterations() const { return total_iterations_; }
-  int last_iterations() const { return last_iterations_; }
 
   // Largest explicit time step for the stiffest pair (two spheres of radius r_min at h_min):
   // 2 / (largest eigenvalue of M^-1 R) of its whole 12 x 12 resistance (squeeze, normal log
@@ -56,7 +55,6 @@ class TangentialLubrication {
 
   LubricationParams p_;
   long solves_ = 0, total_iterations_ = 0;
-  int last_iterations_ = 0;
   double h_ = 0;
   struct Pair {
     std::int32_t i, j;
