@@ -117,3 +117,24 @@ TEST(Packing, ReachesTheTargetFractionReproduciblyFromASeed) {
   c.prepare();
   EXPECT_NE(c.particles().body[0].x, a.particles().body[0].x);
 }
+
+// The packing is grown with its own time step (t_c / 465), not the run's: a time-step study must
+// start every run from the same state. (At eta = 1 a wet packing keeps its preparation's
+// overlaps for longer than a run lasts, so a packing grown at the run's dt made dt = 0.02 look
+// like a 48% error of the implicit lubrication scheme; docs/stability.md section 2.)
+TEST(Packing, DoesNotDependOnTheRunsTimeStep) {
+  Scene s = packed_scene(200, 0.58, 1e-2, 4);
+  Simulation ref(s);
+  ref.prepare();
+  for (const double dt : {1e-4, 0.02, 0.04}) {
+    Scene t = s;
+    t.run.dt = dt;
+    Simulation other(t);
+    other.prepare();
+    for (std::size_t k = 0; k < ref.particles().size(); ++k) {
+      ASSERT_EQ(other.particles().body[k].x, ref.particles().body[k].x) << "dt " << dt << ", particle " << k;
+      ASSERT_EQ(other.particles().body[k].y, ref.particles().body[k].y) << "dt " << dt << ", particle " << k;
+      ASSERT_EQ(other.particles().body[k].z, ref.particles().body[k].z) << "dt " << dt << ", particle " << k;
+    }
+  }
+}

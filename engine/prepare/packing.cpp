@@ -53,10 +53,12 @@ PackingReport generate_packing(const Scene& scene, ParticleState& p, LeesEdwards
   list.skin = scene.run.skin;
   ContactForces forces;
   ContactStepStats stats;
-  // The growth is dry and frictionless whatever the scene: it needs no smaller step than the
-  // contacts do. A scene with a tiny dt (explicit lubrication) would otherwise grow the packing
-  // in too short a time; t_c/465 is 0.01 for k = 1, the reference preparation.
-  const double dt = std::max(scene.run.dt, contact_time_step_limits(scene).contact_time / 465.0);
+  // The growth is dry and frictionless whatever the scene, at its own time step t_c/465 (0.01
+  // for k = 1, the reference preparation), not the run's: a tiny dt (explicit lubrication) would
+  // grow the packing in too short a time and a large one in too long a time, and a wet packing
+  // keeps its preparation's overlaps for longer than a run (their relaxation rate is
+  // k h_min / kappa), so runs that differ in dt must start from the same packing.
+  const double dt = contact_time_step_limits(scene).contact_time / 465.0;
   list.build(p, box, threads);
   forces.compute(p, box, list, law, dt, threads, false, stats);
   double max_radius_at_build = list.max_radius();
