@@ -34,8 +34,11 @@ BASE = {
 
 # The solver settings that were the defaults before the cost work of issue 7.
 PREVIOUS = {"implicit_solve": "each_half_kick", "preconditioner": "gauss_seidel", "tolerance": 1e-3}
-IMPLICIT = [("implicit", 0.01), ("implicit previous", 0.01), ("implicit", 0.005), ("implicit", 0.0025),
-            ("implicit", 0.00125)]
+# Beyond the dry dt (0.08, 0.04, 0.02) as well as below it: the packing does not depend on the
+# run's dt, so every row of a case starts from the same state.
+LARGE_DT = [("implicit", 0.08), ("implicit", 0.04), ("implicit", 0.02)]
+IMPLICIT = LARGE_DT + [("implicit", 0.01), ("implicit previous", 0.01), ("implicit", 0.005), ("implicit", 0.0025),
+                       ("implicit", 0.00125)]
 
 CASES = [  # (label, protocol, viscosity, schemes)
     ("phi 0.55 eta 1", {"type": "fixed_volume", "phi": 0.55, "shear_rate": 0.01}, 1.0,
@@ -46,7 +49,7 @@ CASES = [  # (label, protocol, viscosity, schemes)
      IMPLICIT + [("explicit", 2e-5)]),
     ("Syy 0.05 eta 1", {"type": "fixed_normal_stress", "sigma_yy": 0.05, "shear_rate": 0.01, "gain": 0.5,
                         "startup_gain": 0.5, "start_phi": 0.55}, 1.0,
-     IMPLICIT[:4] + [("explicit", 2e-4)]),
+     IMPLICIT[:7] + [("explicit", 2e-4)]),
 ]
 
 # --log-terms: the optional log-order terms on and off, both schemes.
