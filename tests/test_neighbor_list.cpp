@@ -1,5 +1,5 @@
 // Lees-Edwards boundaries and the Verlet list: minimum image, crossings, the list against
-// brute force at arbitrary offsets, rebuild safety under shear, history across rebuilds.
+// brute force at arbitrary offsets (and in (i, j) order), rebuild safety under shear, history across rebuilds.
 #include <gtest/gtest.h>
 
 #include <map>
@@ -113,6 +113,15 @@ TEST_P(NeighborListVsBruteForce, SamePairsAtRandomOffsets) {
     list.sort_particles = trial % 2 == 0;
     list.build(p, box, threads);
     EXPECT_EQ(list.id_pairs(p), NeighborList::brute_force_pairs(p, box, list.skin)) << "trial " << trial;
+    // In (i, j) order, j > i: the pair loops' summation order (and so their bits) depends on it.
+    for (std::size_t k = 0; k < list.size(); ++k) {
+      ASSERT_LT(list.pair_i[k], list.pair_j[k]) << "trial " << trial << ", pair " << k;
+      if (k > 0) {
+        ASSERT_TRUE(list.pair_i[k - 1] < list.pair_i[k] ||
+                    (list.pair_i[k - 1] == list.pair_i[k] && list.pair_j[k - 1] < list.pair_j[k]))
+            << "trial " << trial << ", pair " << k;
+      }
+    }
   }
 }
 

@@ -11,6 +11,9 @@ namespace grains {
 
 namespace {
 inline int wrap_index(int k, int n) {
+  if (k >= 0 && k < n) return k;  // the common cases without an integer division
+  if (k < 0 && k >= -n) return k + n;
+  if (k >= n && k < 2 * n) return k - n;
   k %= n;
   return k < 0 ? k + n : k;
 }
@@ -137,8 +140,14 @@ int NeighborList::make_stencil(int c, const LeesEdwardsBox& box, int* stencil) c
       for (int k = 0; k < nxc; ++k) stencil[ns++] = cell_index(wrap_index(x0 + k, ncx_), ky, kz);
     }
   }
-  std::sort(stencil, stencil + ns);
-  return static_cast<int>(std::unique(stencil, stencil + ns) - stencil);
+  // Few cells along an axis make the wrapped stencil visit a cell twice: then sort and drop the
+  // repeats. Otherwise its cells are distinct and their order does not matter (the partners of
+  // each particle are sorted after the search).
+  if (ncx_ < 4 || ncy_ < 3 || ncz_ < 3) {
+    std::sort(stencil, stencil + ns);
+    return static_cast<int>(std::unique(stencil, stencil + ns) - stencil);
+  }
+  return ns;
 }
 
 void NeighborList::build(ParticleState& p, const LeesEdwardsBox& box, int threads) {
@@ -159,6 +168,9 @@ void NeighborList::build(ParticleState& p, const LeesEdwardsBox& box, int thread
       }
   }
 
+  const bool sorted = sort_particles;
+  constexpr double kMagic = 6755399441055744.0;  // 1.5 * 2^52: round to nearest, as minimum_image
+  const double inv_lx = 1.0 / box.lx, inv_lz = 1.0 / box.lz, half_ly = 0.5 * box.ly;
   threads = std::max(1, threads);
   tl_i_.resize(threads);
   tl_j_.resize(threads);
@@ -175,12 +187,63 @@ void NeighborList::build(ParticleState& p, const LeesEdwardsBox& box, int thread
     const std::size_t lo = n * t / nt, hi = n * (t + 1) / nt;
     int stencil[64];
     int ns = 0, stencil_cell = -1;
+    std::size_t used = 0;  // sorted: pairs found so far (li, lj are sized ahead of it)
     for (std::size_t i = lo; i < hi; ++i) {
       const Body& bi = p.body[i];
       const int c = cell_of_[i];
       if (c != stencil_cell) {  // sorted particles: once per cell
         ns = make_stencil(c, box, stencil);
         stencil_cell = c;
+      }
+      if (sorted) {
+        // Sorted by cell, particle k is cell_members_[k]: the members of a cell before i's all
+        // have j < i, those of a cell after it j > i, and in i's own cell j > i are those after
+        // it: half the candidates, and no test per candidate. A candidate is written unconditionally and kept by advancing the end (no unpredictable
+        // branch); the image uses 1/L (a pair within the cutoff is far from the half-box
+        // distance where the two roundings could differ: the box is at least two cutoffs wide).
+        // The same pairs, in the same order, as the general loop.
+        std::size_t room = 0;
+        for (int s = 0; s < ns; ++s)
+          if (stencil[s] >= c) room += static_cast<std::size_t>(cell_start_[stencil[s] + 1] - cell_start_[stencil[s]]);
+        if (lj.size() < used + room) {
+          const std::size_t size = std::max(2 * lj.size(), used + room);
+          li.resize(size);
+          lj.resize(size);
+        }
+        std::int32_t* __restrict out_i = li.data();
+        std::int32_t* __restrict out_j = lj.data();
+        const std::int32_t ii = static_cast<std::int32_t>(i);
+        const std::size_t first_j = used;
+        for (int s = 0; s < ns; ++s) {
+          const int cc = stencil[s];
+          if (cc < c) continue;
+          const int first = cc == c ? ii + 1 : cell_start_[cc];
+          for (int j = first; j < cell_start_[cc + 1]; ++j) {
+            const Body& bj = p.body[j];
+            Vec3 d{bi.x - bj.x, bi.y - bj.y, bi.z - bj.z};
+            if (d.y > half_ly) {
+              d.y -= box.ly;
+              d.x -= box.offset;
+            } else if (d.y < -half_ly) {
+              d.y += box.ly;
+              d.x += box.offset;
+            }
+            d.x -= box.lx * ((d.x * inv_lx + kMagic) - kMagic);
+            d.z -= box.lz * ((d.z * inv_lz + kMagic) - kMagic);
+            const double rc = bi.radius + bj.radius + skin_;
+            out_i[used] = ii;
+            out_j[used] = j;
+            used += dot(d, d) < rc * rc;
+          }
+        }
+        // Partners in increasing order (a few: insertion sort), as below.
+        for (std::size_t a = first_j + 1; a < used; ++a) {
+          const std::int32_t v = out_j[a];
+          std::size_t b = a;
+          for (; b > first_j && out_j[b - 1] > v; --b) out_j[b] = out_j[b - 1];
+          out_j[b] = v;
+        }
+        continue;
       }
       const std::size_t first_j = li.size();
       for (int s = 0; s < ns; ++s) {
@@ -200,6 +263,10 @@ void NeighborList::build(ParticleState& p, const LeesEdwardsBox& box, int thread
       // Keep each particle's partners in increasing order: the list does not depend on the
       // stencil's order, so one and several threads build identical lists.
       std::sort(lj.begin() + first_j, lj.end());
+    }
+    if (sorted) {
+      li.resize(used);
+      lj.resize(used);
     }
   }
 
