@@ -1,7 +1,9 @@
 #pragma once
 // The paper's constitutive data as the analysis sees it: ensemble-averaged state points of
 // fixed-normal-stress runs, grouped into curves at fixed Sigma_yy (increasing shear rate) and
-// lines at fixed shear rate (across Sigma_yy), and direct fixed-volume points.
+// lines at fixed shear rate (across Sigma_yy), and direct fixed-volume points. Wet campaigns
+// (lubricated scenes) carry the viscous number J as well, and their curves are mu(J), phi(J).
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -21,7 +23,18 @@ struct StatePoint {
   int realisations = 0;
   std::vector<std::string> job_ids;
   Value mu, inertial_number, phi, sigma_xy, sigma_yy, shear_rate, z;
+  // Wet (lubricated) runs: the viscous number J = gdot_w / Sigma_yy; NaN for dry ones.
+  Value viscous_number{NAN, NAN};
 };
+
+// The dimensionless rate the constitutive curves are drawn against: I for dry runs, J for wet.
+enum class RateNumber { I, J };
+// J when every fixed-normal-stress point has a viscous number (a wet campaign), else I.
+RateNumber rate_number_of(const std::vector<StatePoint>& points);
+const char* rate_number_name(RateNumber x);  // "I" or "J"
+inline const Value& rate_of(const StatePoint& p, RateNumber x) {
+  return x == RateNumber::J ? p.viscous_number : p.inertial_number;
+}
 
 // State points of one imposed Sigma_yy, sorted by shear rate.
 struct FixedStressCurve {

@@ -74,7 +74,7 @@ std::vector<StatePoint> load_state_points(Store& store, const Selection& sel) {
       "SELECT j.job_id, j.state_point_id, sp.scene, r.quantity, r.mean, r.stderr "
       "FROM jobs j JOIN state_points sp ON sp.state_point_id = j.state_point_id "
       "JOIN results r ON r.job_id = j.job_id WHERE j.state = 'done' "
-      "AND r.quantity IN ('mu', 'inertial_number', 'phi', 'sigma_xy', 'sigma_yy', 'shear_rate', 'z')" +
+      "AND r.quantity IN ('mu', 'inertial_number', 'viscous_number', 'phi', 'sigma_xy', 'sigma_yy', 'shear_rate', 'z')" +
       campaign_filter(sel, "j.job_id") + " ORDER BY j.state_point_id, j.seed, j.job_id";
   Statement st = store.db().prepare(sql);
   if (sel.campaign) st.bind(1, *sel.campaign);
@@ -154,6 +154,7 @@ std::vector<StatePoint> load_state_points(Store& store, const Selection& sel) {
     p.sigma_yy = combine("sigma_yy");
     p.shear_rate = combine("shear_rate");
     p.z = combine("z");
+    p.viscous_number = combine("viscous_number");
     out.push_back(p);
   }
   if (materials.size() > 1)

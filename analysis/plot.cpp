@@ -22,8 +22,8 @@ namespace grains::analysis {
 namespace fs = std::filesystem;
 
 const std::vector<std::string>& plot_figures() {
-  static const std::vector<std::string> f = {"mu_I",       "phi_I",      "fixed_rate", "flow_curves",
-                                             "histograms", "timeseries", "spacetime"};
+  static const std::vector<std::string> f = {"mu_I",       "phi_I",      "mu_J",       "phi_J",    "fixed_rate",
+                                             "flow_curves", "histograms", "timeseries", "spacetime"};
   return f;
 }
 
@@ -141,11 +141,14 @@ std::string sigma_label(double s) {
   return o.str();
 }
 
-std::string curve_table(const std::vector<StatePoint>& pts) {
+// Columns: the rate number (I, or J for a wet campaign), mu, phi, shear rate, Sigma_xy, Sigma_yy
+// with their errors.
+std::string curve_table(const std::vector<StatePoint>& pts, RateNumber x = RateNumber::I) {
   std::ostringstream o;
-  o << "# I I_err mu mu_err phi phi_err shear_rate shear_rate_err sigma_xy sigma_xy_err sigma_yy sigma_yy_err\n";
+  o << "# " << rate_number_name(x) << ' ' << rate_number_name(x)
+    << "_err mu mu_err phi phi_err shear_rate shear_rate_err sigma_xy sigma_xy_err sigma_yy sigma_yy_err\n";
   for (const StatePoint& p : pts)
-    o << num(p.inertial_number.mean) << ' ' << num(e0(p.inertial_number.stderr_)) << ' ' << num(p.mu.mean) << ' '
+    o << num(rate_of(p, x).mean) << ' ' << num(e0(rate_of(p, x).stderr_)) << ' ' << num(p.mu.mean) << ' '
       << num(e0(p.mu.stderr_)) << ' ' << num(p.phi.mean) << ' ' << num(e0(p.phi.stderr_)) << ' '
       << num(p.shear_rate.mean > 0 ? p.shear_rate.mean : p.set_shear_rate) << ' ' << num(e0(p.shear_rate.stderr_)) << ' '
       << num(p.sigma_xy.mean) << ' ' << num(e0(p.sigma_xy.stderr_)) << ' ' << num(p.sigma_yy.mean) << ' '
@@ -164,25 +167,31 @@ std::vector<FixedStressCurve> require_curves(campaign::Store& store, const PlotO
 void shade_windows(Figure& f, const SlopeAnalysis& a) {
   int id = 1;
   for (const Window& w : a.windows) {
-    const bool pink = w.derivative == "dmu_dI" && w.family == "sigma_yy" && w.sign < 0;
-    const bool green = w.derivative == "dphi_dI" && w.family == "shear_rate" && w.sign > 0;
+    const bool pink = (w.derivative == "dmu_dI" || w.derivative == "dmu_dJ") && w.family == "sigma_yy" && w.sign < 0;
+    const bool green = (w.derivative == "dphi_dI" || w.derivative == "dphi_dJ") && w.family == "shear_rate" && w.sign > 0;
     if (!pink && !green) continue;
     f.script() << "set object " << id++ << " rect from first " << num(w.x_lo) << ", graph 0 to first " << num(w.x_hi)
                << ", graph 1 behind fc rgb '" << (pink ? "#ffb6c1" : "#98fb98") << "' fs transparent solid 0.35 noborder\n";
   }
 }
 
-void figure_constitutive(campaign::Store& store, const PlotOptions& o, bool mu) {
+// mu or phi against I (dry) or J (wet: the viscous number; figures mu_J, phi_J).
+void figure_constitutive(campaign::Store& store, const PlotOptions& o, bool mu, RateNumber x = RateNumber::I) {
   const std::vector<StatePoint> points = load_state_points(store, o.selection);
   const std::vector<FixedStressCurve> curves = require_curves(store, o);
-  const SlopeAnalysis slopes = analyse_slopes(curves, fixed_rate_lines(points));
+  if (x == RateNumber::J && rate_number_of(points) != RateNumber::J)
+    throw InputError("figure " + o.figure + " needs wet (lubricated) fixed_normal_stress runs, whose summaries give the "
+                     "viscous number J; " + store.path() + " has dry ones (figures mu_I, phi_I)");
+  const SlopeAnalysis slopes = analyse_slopes(curves, fixed_rate_lines(points), x);
+  const std::string X = rate_number_name(x);
   Figure f(o);
-  f.script() << "set logscale x\nset format x '10^{%L}'\nset xlabel 'I'\nset ylabel '" << (mu ? "μ" : "φ") << "'\n"
+  f.script() << "set logscale x\nset format x '10^{%L}'\nset xlabel '" << X << "'\nset ylabel '" << (mu ? "μ" : "φ")
+             << "'\n"
              << "set key " << (mu ? "left top" : "right top") << " box opaque\n";
   shade_windows(f, slopes);
   std::ostringstream plot;
   plot << "plot ";
-  if (mu) {
+  if (mu && x == RateNumber::I) {
     // Jop, Forterre & Pouliquen 2006 (glass beads): a shape reference.
     const double d = std::numbers::pi / 180;
     f.script() << "mu1 = " << num(std::tan(20.9 * d)) << "; mu2 = " << num(std::tan(32.76 * d)) << "; I0 = 0.279\n"
@@ -190,12 +199,12 @@ void figure_constitutive(campaign::Store& store, const PlotOptions& o, bool mu) 
     plot << "jop(x) with lines lw 8 lc rgb '#d0d0d0' title 'Jop et al. 2006', ";
   }
   for (std::size_t k = 0; k < curves.size(); ++k) {
-    const std::string file = f.data("curve_" + std::to_string(k) + ".dat", curve_table(curves[k].points));
+    const std::string file = f.data("curve_" + std::to_string(k) + ".dat", curve_table(curves[k].points, x));
     plot << (k ? ", " : "") << file << (mu ? " using 1:3:2:4" : " using 1:5:2:6") << " with xyerrorlines pt 7 ps 1.1 lw 2 lc rgb '"
          << ramp(k, curves.size()) << "' title '" << sigma_label(curves[k].sigma_yy) << "'";
   }
-  f.script() << "set title '" << (mu ? "μ(I)" : "φ(I)")
-             << " at fixed Σ_{yy}; pink: ∂μ/∂I|_{Σyy} < 0, green: ∂φ/∂I|_{γ̇} > 0'\n"
+  f.script() << "set title '" << (mu ? "μ(" : "φ(") << X << ") at fixed Σ_{yy}; pink: ∂μ/∂" << X
+             << "|_{Σyy} < 0, green: ∂φ/∂" << X << "|_{γ̇} > 0'\n"
              << plot.str() << "\n";
   f.render();
 }
@@ -208,20 +217,24 @@ void figure_fixed_rate(campaign::Store& store, const PlotOptions& o) {
     if (l.points.size() >= 2) lines.push_back(l);
   if (lines.empty())
     throw InputError("figure fixed_rate needs one shear rate at two or more sigma_yy; " + store.path() + " has none");
-  const SlopeAnalysis slopes = analyse_slopes(curves, fixed_rate_lines(points));
+  // A wet campaign: against J (lines of fixed gdot at one viscosity are lines of fixed gdot_w).
+  const RateNumber x = rate_number_of(points);
+  const std::string X = rate_number_name(x);
+  const SlopeAnalysis slopes = analyse_slopes(curves, fixed_rate_lines(points), x);
   Figure f(o);
-  f.script() << "set logscale x\nset format x '10^{%L}'\nset xlabel 'I'\nset ylabel 'φ'\nset key right top box opaque\n"
-             << "set title 'φ(I) at fixed γ̇_d across Σ_{yy} (purple) over the fixed-Σ_{yy} curves (faded)'\n";
+  f.script() << "set logscale x\nset format x '10^{%L}'\nset xlabel '" << X
+             << "'\nset ylabel 'φ'\nset key right top box opaque\n"
+             << "set title 'φ(" << X << ") at fixed γ̇_d across Σ_{yy} (purple) over the fixed-Σ_{yy} curves (faded)'\n";
   shade_windows(f, slopes);
   std::ostringstream plot;
   plot << "plot ";
   for (std::size_t k = 0; k < curves.size(); ++k) {
-    const std::string file = f.data("curve_" + std::to_string(k) + ".dat", curve_table(curves[k].points));
+    const std::string file = f.data("curve_" + std::to_string(k) + ".dat", curve_table(curves[k].points, x));
     plot << (k ? ", " : "") << file << " using 1:5 with linespoints pt 6 lw 2 lc rgb '" << ramp(k, curves.size(), 0.6)
          << "' title '" << sigma_label(curves[k].sigma_yy) << "'";
   }
   for (std::size_t k = 0; k < lines.size(); ++k) {
-    const std::string file = f.data("rate_" + std::to_string(k) + ".dat", curve_table(lines[k].points));
+    const std::string file = f.data("rate_" + std::to_string(k) + ".dat", curve_table(lines[k].points, x));
     std::ostringstream t;
     t << "γ̇_d = " << std::setprecision(3) << lines[k].shear_rate;
     plot << ", " << file << " using 1:5:2:6 with xyerrorlines pt 5 lw 3 lc rgb '" << purple(k, lines.size()) << "' title '"
@@ -476,6 +489,8 @@ void figure_spacetime(campaign::Store& store, const PlotOptions& o) {
 void make_plot(campaign::Store& store, const PlotOptions& o) {
   if (o.figure == "mu_I") figure_constitutive(store, o, true);
   else if (o.figure == "phi_I") figure_constitutive(store, o, false);
+  else if (o.figure == "mu_J") figure_constitutive(store, o, true, RateNumber::J);
+  else if (o.figure == "phi_J") figure_constitutive(store, o, false, RateNumber::J);
   else if (o.figure == "fixed_rate") figure_fixed_rate(store, o);
   else if (o.figure == "flow_curves") figure_flow_curves(store, o);
   else if (o.figure == "histograms") figure_histograms(store, o);

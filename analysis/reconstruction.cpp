@@ -62,6 +62,18 @@ std::vector<Group> group_fixed_normal_stress(const std::vector<StatePoint>& poin
 }
 }  // namespace
 
+RateNumber rate_number_of(const std::vector<StatePoint>& points) {
+  bool any = false;
+  for (const StatePoint& p : points) {
+    if (p.protocol != "fixed_normal_stress") continue;
+    if (!std::isfinite(p.viscous_number.mean)) return RateNumber::I;
+    any = true;
+  }
+  return any ? RateNumber::J : RateNumber::I;
+}
+
+const char* rate_number_name(RateNumber x) { return x == RateNumber::J ? "J" : "I"; }
+
 std::vector<FixedStressCurve> fixed_stress_curves(const std::vector<StatePoint>& points) {
   return group_fixed_normal_stress<FixedStressCurve>(
       points, &FixedStressCurve::sigma_yy, [](const StatePoint& p) { return p.set_sigma_yy; },

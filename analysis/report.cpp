@@ -115,11 +115,14 @@ std::vector<Section> slope_sections(campaign::Store& store, const AnalysisOption
   if (curves.empty())
     throw InputError("the slope windows need fixed_normal_stress state points; " + store.path() + " has none");
   const std::vector<FixedRateLine> lines = fixed_rate_lines(points);
-  const SlopeAnalysis a = analyse_slopes(curves, lines);
+  // Wet campaigns: the slopes against the viscous number J (dmu_dJ, dphi_dJ).
+  const RateNumber x = rate_number_of(points);
+  const std::string X = rate_number_name(x), dmu = "dmu_d" + X, dphi = "dphi_d" + X;
+  const SlopeAnalysis a = analyse_slopes(curves, lines, x);
   Section sl;
   sl.name = "slopes";
   sl.title = "finite-difference slopes between consecutive state points";
-  sl.columns = {"derivative", "at_fixed", "value", "I_lo", "I_hi", "slope", "significant"};
+  sl.columns = {"derivative", "at_fixed", "value", X + "_lo", X + "_hi", "slope", "significant"};
   for (const SlopeSet& set : a.sets)
     for (const Slope& s : set.slopes)
       sl.rows.push_back({Cell::str(set.derivative), Cell::str(set.family), Cell::num(set.family_value), Cell::num(s.x_lo),
@@ -128,19 +131,19 @@ std::vector<Section> slope_sections(campaign::Store& store, const AnalysisOption
 
   Section win;
   win.name = "windows";
-  win.title = "windows of I where a slope has one sign (pink: dmu_dI < 0 at fixed sigma_yy; green: dphi_dI > 0 at fixed shear_rate)";
-  win.columns = {"derivative", "at_fixed", "value", "sign", "I_lo", "I_hi", "intervals", "significant_intervals"};
+  win.title = "windows of " + X + " where a slope has one sign (pink: " + dmu + " < 0 at fixed sigma_yy; green: " + dphi +
+              " > 0 at fixed shear_rate)";
+  win.columns = {"derivative", "at_fixed", "value", "sign", X + "_lo", X + "_hi", "intervals", "significant_intervals"};
   for (const Window& w : a.windows)
     win.rows.push_back({Cell::str(w.derivative), Cell::str(w.family), Cell::num(w.family_value), Cell::num(w.sign),
                         Cell::num(w.x_lo), Cell::num(w.x_hi), Cell::num(w.intervals), Cell::num(w.significant_intervals)});
-  auto count = [&](const char* d, const char* family, int sign) {
+  auto count = [&](const std::string& d, const char* family, int sign) {
     int n = 0;
     for (const Window& w : a.windows) n += w.derivative == d && w.family == family && w.sign == sign;
     return n;
   };
-  win.notes.push_back("dmu_dI < 0 at fixed sigma_yy: " + std::to_string(count("dmu_dI", "sigma_yy", -1)) +
-                      " window(s); dphi_dI > 0 at fixed shear_rate: " + std::to_string(count("dphi_dI", "shear_rate", 1)) +
-                      " window(s)");
+  win.notes.push_back(dmu + " < 0 at fixed sigma_yy: " + std::to_string(count(dmu, "sigma_yy", -1)) + " window(s); " +
+                      dphi + " > 0 at fixed shear_rate: " + std::to_string(count(dphi, "shear_rate", 1)) + " window(s)");
 
   Section id;
   id.name = "slope_identity";

@@ -98,16 +98,18 @@ std::vector<Window> sign_windows(const std::vector<Slope>& slopes, int sign, con
   return out;
 }
 
-SlopeAnalysis analyse_slopes(const std::vector<FixedStressCurve>& curves, const std::vector<FixedRateLine>& lines) {
+SlopeAnalysis analyse_slopes(const std::vector<FixedStressCurve>& curves, const std::vector<FixedRateLine>& lines,
+                             RateNumber x) {
   SlopeAnalysis a;
+  const std::string dmu = std::string("dmu_d") + rate_number_name(x), dphi = std::string("dphi_d") + rate_number_name(x);
   auto add = [&](const std::string& family, double value, const std::string& derivative,
                  const std::vector<StatePoint>& points, Value StatePoint::*y, const std::vector<int>& signs) {
     std::vector<StatePoint> sorted = points;
     std::sort(sorted.begin(), sorted.end(),
-              [](const StatePoint& p, const StatePoint& q) { return p.inertial_number.mean < q.inertial_number.mean; });
+              [x](const StatePoint& p, const StatePoint& q) { return rate_of(p, x).mean < rate_of(q, x).mean; });
     std::vector<Value> xs, ys;
     for (const StatePoint& p : sorted) {
-      xs.push_back(p.inertial_number);
+      xs.push_back(rate_of(p, x));
       ys.push_back(p.*y);
     }
     SlopeSet set{family, value, derivative, finite_difference_slopes(xs, ys)};
@@ -116,12 +118,12 @@ SlopeAnalysis analyse_slopes(const std::vector<FixedStressCurve>& curves, const 
     a.sets.push_back(std::move(set));
   };
   for (const FixedStressCurve& c : curves) {
-    add("sigma_yy", c.sigma_yy, "dmu_dI", c.points, &StatePoint::mu, {-1});
-    add("sigma_yy", c.sigma_yy, "dphi_dI", c.points, &StatePoint::phi, {-1, +1});
+    add("sigma_yy", c.sigma_yy, dmu, c.points, &StatePoint::mu, {-1});
+    add("sigma_yy", c.sigma_yy, dphi, c.points, &StatePoint::phi, {-1, +1});
   }
   for (const FixedRateLine& l : lines) {
     if (l.points.size() < 2) continue;
-    add("shear_rate", l.shear_rate, "dphi_dI", l.points, &StatePoint::phi, {+1, -1});
+    add("shear_rate", l.shear_rate, dphi, l.points, &StatePoint::phi, {+1, -1});
   }
   return a;
 }

@@ -31,7 +31,7 @@ struct Window {
   double family_value = 0;
   std::string derivative;  // "dmu_dI", "dphi_dI" ...
   int sign = 0;
-  double x_lo = 0, x_hi = 0;  // range of I covered by consecutive intervals of that sign
+  double x_lo = 0, x_hi = 0;  // range of I (or J) covered by consecutive intervals of that sign
   int intervals = 0;
   int significant_intervals = 0;  // of them, with |slope| > 2 stderr
 };
@@ -50,7 +50,11 @@ struct SlopeAnalysis {
   std::vector<SlopeSet> sets;     // dmu_dI and dphi_dI per Sigma_yy, dphi_dI per shear rate
   std::vector<Window> windows;    // dmu_dI|Sigma < 0, dphi_dI|Sigma < 0 and > 0, dphi_dI|gdot > 0 and < 0
 };
-SlopeAnalysis analyse_slopes(const std::vector<FixedStressCurve>& curves, const std::vector<FixedRateLine>& lines);
+// Against I (dry; derivatives "dmu_dI", "dphi_dI") or J (wet: "dmu_dJ", "dphi_dJ"; at fixed
+// Sigma_yy and at fixed rate both numbers are monotonic in each other, so the signs and the
+// state points of each window are the same, only the x values differ).
+SlopeAnalysis analyse_slopes(const std::vector<FixedStressCurve>& curves, const std::vector<FixedRateLine>& lines,
+                             RateNumber x = RateNumber::I);
 
 // The identity check on a rectangular (Sigma_yy x gdot_d) grid of fixed-Sigma_yy points: for
 // each reconstructed fixed-phi segment between two consecutive Sigma_yy curves, its slope

@@ -116,7 +116,7 @@ void add_analysis_commands(CLI::App& app, Action& action) {
       "plot", "figures from a campaign store, drawn by gnuplot, e.g.\n"
               "  grains plot results/fig1_small.sqlite --figure mu_I --out results/figs/mu_I.png");
   pl->add_option("db", p->db, "SQLite store of a campaign")->required();
-  pl->add_option("--figure", p->figure, "mu_I, phi_I, fixed_rate, flow_curves, histograms, timeseries or spacetime")->required();
+  pl->add_option("--figure", p->figure, "mu_I, phi_I (dry), mu_J, phi_J (wet), fixed_rate, flow_curves, histograms, timeseries or spacetime")->required();
   pl->add_option("--out,-o", p->out, "output image: .png or .svg")->required();
   pl->add_option("--campaign", p->campaign, "only this campaign's jobs");
   pl->add_option("--phi", p->phi,

@@ -41,7 +41,9 @@ const std::vector<std::string> kKnownQuantities = {
     "sigma_xy", "sigma_yy", "sigma_xx", "sigma_zz", "pressure", "kinetic_sigma_xy", "kinetic_sigma_yy",
     "total_sigma_xy", "total_sigma_yy", "phi", "z", "z_without_rattlers", "rattler_fraction", "kinetic_energy",
     "rotational_energy", "shear_rate", "mu", "total_mu", "inertial_number", "ly"};
-const std::map<std::string, std::string> kAliases = {{"I", "inertial_number"}};
+// Short names of the dimensionless numbers: I (dry), J and St (wet runs).
+const std::map<std::string, std::string> kAliases = {
+    {"I", "inertial_number"}, {"J", "viscous_number"}, {"St", "stokes_number"}};
 
 bool contains(const std::vector<std::string>& v, const std::string& s) { return std::find(v.begin(), v.end(), s) != v.end(); }
 

@@ -34,7 +34,7 @@ nlohmann::json quantity(double mean, double stderr_) {
 
 // Stores a finished job with the given results and a time series of sigma_xy.
 void finish(Store& store, const Job& job, double sigma_xy, double sigma_yy, double phi, double rate,
-            const std::vector<double>& series) {
+            const std::vector<double>& series, double viscosity = 0) {
   const ProcessIdentity me = this_process();
   const auto claimed = store.claim(job.id, me, 3, false);
   ASSERT_TRUE(claimed);
@@ -46,6 +46,8 @@ void finish(Store& store, const Job& job, double sigma_xy, double sigma_yy, doub
   summary["shear_rate"] = quantity(rate, 0.0);
   summary["inertial_number"] = quantity(rate / std::sqrt(sigma_yy), 0.005 * rate / std::sqrt(sigma_yy));
   summary["z"] = quantity(4.0, 0.01);
+  // A wet run reports its viscous number J = eta gdot / Sigma_yy.
+  if (viscosity > 0) summary["viscous_number"] = quantity(viscosity * rate / sigma_yy, 0.01 * viscosity * rate / sigma_yy);
   Timeseries ts;
   ts.columns = {"step", "strain", "measured", "sigma_xy", "sigma_yy", "shear_rate"};
   for (std::size_t k = 0; k < series.size(); ++k)
@@ -103,6 +105,33 @@ std::string synthetic_store(const ScratchDir& dir) {
     } else {  // unimodal
       finish(store, j, 1e-4, 3e-4, phi, g, noisy(3000, 1e-4, 2e-5, 12));
     }
+  }
+  return path;
+}
+
+// A wet campaign (squeeze lubrication, eta = 0.1) at fixed Sigma_yy, 2 x 6 (one seed):
+// mu = 0.3 + 0.05 ln^2(J / 0.01), a minimum at J = 0.01; phi falls with J.
+const double kEta = 0.1;
+double wet_mu(double J) { return 0.3 + 0.05 * std::pow(std::log(J / 0.01), 2); }
+double wet_phi(double J, double s) { return 0.58 - 0.01 * std::log(J / 0.01) + 0.005 * std::log(s / 1e-2); }
+
+std::string synthetic_wet_store(const ScratchDir& dir) {
+  const std::string path = dir.path("wet.sqlite");
+  Store store(path, Store::Access::Write);
+  nlohmann::json scene = base_scene({{"type", "fixed_normal_stress"}, {"sigma_yy", 1e-2}, {"shear_rate", 1e-3}});
+  scene["lubrication"] = {{"viscosity", kEta}};
+  const nlohmann::json wet = {{"name", "wet"},
+                              {"base_scene", scene},
+                              {"axes", {{{"path", "protocol.sigma_yy"}, {"values", {1e-2, 2e-2}}},
+                                        {{"path", "protocol.shear_rate"}, {"values", {1e-4, 3e-4, 1e-3, 3e-3, 1e-2, 3e-2}}}}},
+                              {"seeds", 1}};
+  const CampaignSpec a = parse_campaign(wet);
+  const std::vector<Job> ja = expand(a);
+  store.register_campaign(a, ja);
+  for (const Job& j : ja) {
+    const double s = j.scene["protocol"]["sigma_yy"].get<double>(), g = j.scene["protocol"]["shear_rate"].get<double>();
+    const double J = kEta * g / s;
+    finish(store, j, wet_mu(J) * s, s, wet_phi(J, s), g, noisy(200, wet_mu(J) * s, 0.01 * s, 3), kEta);
   }
   return path;
 }
@@ -204,8 +233,9 @@ TEST(AnalysisCli, BadInputIsNamed) {
   EXPECT_EQ(cli(dir, {"analyse", dir.path("empty.sqlite"), "--what", "slopes"}, &out, &err), 2);
   EXPECT_NE(err.find("no finished jobs in"), std::string::npos) << err;
   const std::string db = synthetic_store(dir);
-  EXPECT_EQ(cli(dir, {"plot", db, "--figure", "mu_J", "--out", dir.path("a.png")}, &out, &err), 2);
-  EXPECT_NE(err.find("unknown figure 'mu_J'; allowed: mu_I, phi_I, fixed_rate, flow_curves, histograms, timeseries, spacetime"),
+  EXPECT_EQ(cli(dir, {"plot", db, "--figure", "mu_K", "--out", dir.path("a.png")}, &out, &err), 2);
+  EXPECT_NE(err.find("unknown figure 'mu_K'; allowed: mu_I, phi_I, mu_J, phi_J, fixed_rate, flow_curves, histograms, "
+                     "timeseries, spacetime"),
             std::string::npos)
       << err;
   EXPECT_EQ(cli(dir, {"plot", db, "--figure", "mu_I", "--out", dir.path("a.pdf")}, &out, &err), 2);
@@ -246,6 +276,51 @@ TEST(AnalysisCli, FiguresAreDrawn) {
   EXPECT_FALSE(std::filesystem::exists(dir.path("h_data/hist_2.dat")));
   EXPECT_EQ(cli(dir, {"plot", db, "--figure", "histograms", "--phi", "0.3", "--out", dir.path("h.png")}, &out, &err), 2);
   EXPECT_NE(err.find("no state point matches"), std::string::npos) << err;
+}
+
+TEST(AnalysisCli, WetCampaignIsAnalysedAndDrawnAgainstJ) {
+  ScratchDir dir("analysis");
+  const std::string db = synthetic_wet_store(dir);
+  std::string out, err;
+  ASSERT_EQ(cli(dir, {"analyse", db, "--what", "slopes", "--format", "json"}, &out, &err), 0) << err;
+  const nlohmann::json a = nlohmann::json::parse(out);
+  // The windows are in J: dmu_dJ < 0 below the minimum at J = 0.01 on both curves (J from
+  // 5e-5 and 1e-4 up), ending within one grid step (a factor 3) of it.
+  int pink = 0;
+  const std::string text = a.dump();
+  EXPECT_EQ(text.find("dmu_dI"), std::string::npos) << "a wet campaign's slopes are against J";
+  ASSERT_TRUE(a.contains("windows")) << text;
+  for (const auto& row : a["windows"]["rows"]) {
+    ASSERT_TRUE(row.contains("J_lo")) << row.dump();
+    if (row["derivative"] != "dmu_dJ" || row["at_fixed"] != "sigma_yy") continue;
+    ++pink;
+    EXPECT_LE(row["J_lo"].get<double>(), 1.0001e-3);
+    EXPECT_GT(row["J_hi"].get<double>(), 0.01 / 3.1);
+    EXPECT_LT(row["J_hi"].get<double>(), 0.01 * 3.1);
+  }
+  EXPECT_EQ(pink, 2) << text;
+  // J is a query column too (alias of viscous_number).
+  ASSERT_EQ(cli(dir, {"query", db, "--where", "sigma_yy=1e-2 and shear_rate=1e-3", "--columns", "J,mu", "--format", "csv"},
+                &out, &err), 0)
+      << err;
+  EXPECT_NE(out.find("J,J_stderr,mu"), std::string::npos) << out;
+  EXPECT_NE(out.find("\n0.01,"), std::string::npos) << out;
+  if (have_gnuplot()) {
+    for (const char* figure : {"mu_J", "phi_J", "fixed_rate"}) {
+      const std::string png = dir.path(std::string(figure) + ".png");
+      ASSERT_EQ(cli(dir, {"plot", db, "--figure", figure, "--out", png, "--data-dir", dir.path(figure)}, &out, &err), 0)
+          << figure << ": " << err;
+      EXPECT_TRUE(is_png(png)) << figure;
+    }
+    // The data columns are J: the first point of the Sigma_yy = 1e-2 curve has J = 0.1 * 1e-4 / 1e-2.
+    const std::string table = read_text(dir.path("mu_J/curve_0.dat"));
+    EXPECT_NE(table.find("# J J_err mu"), std::string::npos) << table;
+    EXPECT_NE(table.find("\n0.001 "), std::string::npos) << table;
+  }
+  // mu_J of a dry store is refused, with the figure to use instead.
+  const std::string dry = synthetic_store(dir);
+  EXPECT_EQ(cli(dir, {"plot", dry, "--figure", "mu_J", "--campaign", "fns", "--out", dir.path("x.png")}, &out, &err), 2);
+  EXPECT_NE(err.find("needs wet (lubricated)"), std::string::npos) << err;
 }
 
 TEST(AnalysisCli, ProfilesOfARealCampaignAreStoredAnalysedAndDrawn) {

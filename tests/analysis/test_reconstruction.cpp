@@ -232,6 +232,32 @@ TEST(Slopes, WindowsWhereMuFallsWithI) {
   }
 }
 
+TEST(Slopes, WetPointsAreAnalysedAgainstJ) {
+  // The same mu minimum placed at J = eta gdot / Sigma = 0.01 (eta = 0.1): the windows are in J.
+  const double eta = 0.1;
+  const std::vector<double> rates = log_grid(1e-5, 1e-2, 10);
+  auto phi = [](double g, double s) { return phi_loglinear(g, s); };
+  auto sxy = [eta](double g, double s) { return s * (0.3 + 0.02 * std::pow(std::log(eta * g / s / 0.01), 2)); };
+  auto points = grid_points({1e-3, 4e-3}, rates, phi, sxy, 1e-4, 1e-3);
+  EXPECT_EQ(rate_number_of(points), RateNumber::I) << "no viscous numbers: dry";
+  for (StatePoint& p : points) p.viscous_number = {eta * p.set_shear_rate / p.set_sigma_yy, 0};
+  EXPECT_EQ(rate_number_of(points), RateNumber::J);
+  const SlopeAnalysis a = analyse_slopes(fixed_stress_curves(points), fixed_rate_lines(points), RateNumber::J);
+  int pink = 0;
+  for (const Window& w : a.windows) {
+    EXPECT_EQ(w.derivative.back(), 'J') << w.derivative;
+    if (w.derivative != "dmu_dJ") continue;
+    ++pink;
+    EXPECT_LE(w.x_lo, 1.0001e-3);  // the lowest J of the curves: 1e-3 and 2.5e-4
+    EXPECT_GT(w.x_hi, 0.01 / 2.2);
+    EXPECT_LT(w.x_hi, 0.01 * 2.2);
+  }
+  EXPECT_EQ(pink, 2);
+  // One point without J (a dry run mixed in): back to I.
+  points.front().viscous_number = {NAN, NAN};
+  EXPECT_EQ(rate_number_of(points), RateNumber::I);
+}
+
 TEST(Slopes, IdentityHoldsExactlyForTheLogLinearModel) {
   const auto curves = fixed_stress_curves(grid_points({1e-3, 2e-3, 4e-3}, log_grid(1e-4, 1e-2, 5), phi_loglinear,
                                                       sxy_powerlaw, 1e-4));
