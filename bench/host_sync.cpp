@@ -59,57 +59,8 @@ double line_round_trip_ns(int rounds) {
 // export buffer of `bytes` (their boundary particles' records), raise a flag, wait for the
 // other's flag and read the other's buffer in sequence (prefetchable, no random partners).
 // Double buffered: a thread at round r + 2 reuses the buffer of round r only after the other's
-// flag of round r + 1, which the other raises after reading round r. Returns microseconds per
-// round; `local`: one thread writes and reads both buffers itself (the copy cost alone).
-double halo_exchange_us(std::size_t bytes, int rounds, bool local) {
-  const std::size_t n = bytes / sizeof(double);
-  std::vector<double> buf[2][2];
-  for (auto& t : buf)
-    for (auto& b : t) b.assign(n, 0.0);
-  struct alignas(64) Flag {
-    std::atomic<int> v{-1};
-  };
-  static Flag flag[2];
-  flag[0].v = flag[1].v = -1;
-  double us = 0;
-  volatile double sink = 0;
-  auto body = [&](int me, int cpu) {
-    pin(cpu);
-    const int other = 1 - me;
-    double acc[8] = {};
-    const auto t0 = std::chrono::steady_clock::now();
-    for (int r = 0; r < rounds; ++r) {
-      double* out = buf[me][r & 1].data();
-      for (std::size_t k = 0; k < n; ++k) out[k] = static_cast<double>(r);
-      if (local) {
-        double* out2 = buf[other][r & 1].data();
-        for (std::size_t k = 0; k < n; ++k) out2[k] = static_cast<double>(r);
-        for (std::size_t k = 0; k < n; k += 8)
-          for (int l = 0; l < 8; ++l) acc[l] += out2[k + l];
-        continue;
-      }
-      flag[me].v.store(r, std::memory_order_release);
-      while (flag[other].v.load(std::memory_order_acquire) < r) {
-      }
-      const double* in = buf[other][r & 1].data();
-      for (std::size_t k = 0; k < n; k += 8)
-        for (int l = 0; l < 8; ++l) acc[l] += in[k + l];  // n is a multiple of 8
-    }
-    if (me == 0) us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count() / rounds;
-    for (const double a : acc) sink = sink + a;
-  };
-  if (local) {
-    std::thread a(body, 0, 0);
-    a.join();
-  } else {
-    std::thread a(body, 0, 0), b(body, 1, 1);
-    a.join();
-    b.join();
-  }
-  return us;
-}
-
-// The same exchange hidden behind work: after raising its flag each thread does `passes` passes
+// flag of round r + 1, which the other raises after reading round r. Hidden behind work: after
+// raising its flag each thread does `passes` passes (0: the bare exchange)
 // over a private 64 KB array (standing in for the interior pairs), in 64 chunks; from the chunk
 // at which it sees the other's flag it prefetches a share of the other's buffer per chunk; then
 // it reads the buffer. `streaming`: the export buffer is written with non-temporal stores (to
@@ -219,10 +170,9 @@ int main() {
   std::printf("cache line round trip, cpu 0 <-> 1: %.0f ns\n", line_round_trip_ns(200000));
   // N = 2000, two threads: ~440 boundary particles each way, 80 B each (position, velocity,
   // spin, radius) for the halo, 48 B (force, torque) for a returned spill.
-  for (const std::size_t bytes : {std::size_t{0}, std::size_t{64}, std::size_t{21} << 10, std::size_t{35} << 10,
-                                  std::size_t{56} << 10}) {
-    const double two = halo_exchange_us(bytes, 100000, false), one = halo_exchange_us(bytes, 100000, true);
-    std::printf("halo exchange of %6zu B each way: %.2f us per round on cpus 0 and 1 (copy alone on one: %.2f us)\n",
+  for (const std::size_t bytes : {std::size_t{64}, std::size_t{21} << 10, std::size_t{35} << 10, std::size_t{56} << 10}) {
+    const double two = hidden_halo_us(bytes, 0, 100000, false, false), one = hidden_halo_us(bytes, 0, 100000, true, false);
+    std::printf("halo exchange of %6zu B each way: %.2f us per round on cpus 0 and 1 (write and read alone: %.2f us)\n",
                 bytes, two, one);
   }
   for (const bool streaming : {false, true})
