@@ -24,7 +24,8 @@ fi
 mkdir -p "$OUT/figs"
 $G campaign status "$DB" > "$OUT/status.txt" || true
 $G query "$DB" --campaign fig4_small --ensemble --columns sigma_yy,shear_rate,J,St,mu,phi,z,n > "$OUT/ensemble.txt"
-$G analyse "$DB" --campaign fig4_small --what slopes,reconstruction > "$OUT/analysis.txt"
+$G analyse "$DB" --campaign fig4_small --what slopes > "$OUT/analysis.txt"
+$G analyse "$DB" --campaign fig4_small --what reconstruction >> "$OUT/analysis.txt"
 $G plot "$DB" --campaign fig4_small --figure mu_J --out "$OUT/figs/mu_J.png"
 $G plot "$DB" --campaign fig4_small --figure phi_J --out "$OUT/figs/phi_J.png"
 $G plot "$DB" --campaign fig4_small --figure fixed_rate --out "$OUT/figs/fixed_rate.png"
