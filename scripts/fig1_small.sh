@@ -8,18 +8,11 @@
 # is missing, and packed again after a run.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-run=1
-[ "${1:-}" = "--no-run" ] && run=0
-scripts/setup.sh build >/dev/null
-G=build/app/grains
-DB=results/fig1_small.sqlite
-OUT=results/fig1_small
-if [ ! -f "$DB" ] && [ -f "$DB.xz" ]; then xz -dkc "$DB.xz" > "$DB"; fi
+source scripts/lib/results_store.sh fig1_small "$@"
 if [ "$run" = 1 ]; then
   $G campaign run campaigns/fig1_small.json
   $G campaign run campaigns/fig1_small_fixed_volume.json
-  sqlite3 "$DB" "PRAGMA wal_checkpoint(TRUNCATE); VACUUM;"
-  xz -9 -kfc "$DB" > "$DB.xz"
+  pack_store
 fi
 mkdir -p "$OUT/figs"
 $G campaign status "$DB" > "$OUT/status.txt"

@@ -7,19 +7,12 @@
 # results/fig4_small.sqlite is missing, and packed again after a run.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-run=1
-[ "${1:-}" = "--no-run" ] && run=0
-scripts/setup.sh build >/dev/null
-G=build/app/grains
-DB=results/fig4_small.sqlite
-OUT=results/fig4_small
-if [ ! -f "$DB" ] && [ -f "$DB.xz" ]; then xz -dkc "$DB.xz" > "$DB"; fi
+source scripts/lib/results_store.sh fig4_small "$@"
 if [ "$run" = 1 ]; then
   # Jobs that are stopped with a diagnosis (overlaps beyond half a radius) stay failed; the
   # status table lists them. A non-zero exit for them must not stop the analysis.
   $G campaign run campaigns/fig4_small.json || true
-  sqlite3 "$DB" "PRAGMA wal_checkpoint(TRUNCATE); VACUUM;"
-  xz -9 -kfc "$DB" > "$DB.xz"
+  pack_store
 fi
 mkdir -p "$OUT/figs"
 $G campaign status "$DB" > "$OUT/status.txt" || true
