@@ -18,21 +18,28 @@ inline int wrap_index(int k, int n) {
   return k < 0 ? k + n : k;
 }
 
-// LeesEdwardsBox::minimum_image with the rounding inlined (same result: nearest integer, ties
-// to even, for the small quotients that occur here; the x86-64 baseline would call libm).
-inline Vec3 minimum_image(Vec3 d, const LeesEdwardsBox& box) {
-  constexpr double kMagic = 6755399441055744.0;  // 1.5 * 2^52
-  if (d.y > 0.5 * box.ly) {
-    d.y -= box.ly;
-    d.x -= box.offset;
-  } else if (d.y < -0.5 * box.ly) {
-    d.y += box.ly;
-    d.x += box.offset;
+// LeesEdwardsBox::minimum_image with the rounding inlined (nearest integer, ties to even; the
+// x86-64 baseline would call libm) and the quotient taken as d * (1/L): the two roundings can
+// differ only near half a box length, and a pair within the cutoff is far from it (the box is
+// at least two cutoffs wide), so the listed pairs are the same.
+struct Image {
+  double lx, ly, lz, half_ly, offset, inv_lx, inv_lz;
+  explicit Image(const LeesEdwardsBox& b)
+      : lx(b.lx), ly(b.ly), lz(b.lz), half_ly(0.5 * b.ly), offset(b.offset), inv_lx(1.0 / b.lx), inv_lz(1.0 / b.lz) {}
+  Vec3 operator()(Vec3 d) const {
+    constexpr double kMagic = 6755399441055744.0;  // 1.5 * 2^52
+    if (d.y > half_ly) {
+      d.y -= ly;
+      d.x -= offset;
+    } else if (d.y < -half_ly) {
+      d.y += ly;
+      d.x += offset;
+    }
+    d.x -= lx * ((d.x * inv_lx + kMagic) - kMagic);
+    d.z -= lz * ((d.z * inv_lz + kMagic) - kMagic);
+    return d;
   }
-  d.x -= box.lx * ((d.x / box.lx + kMagic) - kMagic);
-  d.z -= box.lz * ((d.z / box.lz + kMagic) - kMagic);
-  return d;
-}
+};
 }  // namespace
 
 std::uint64_t NeighborList::next_generation() {
@@ -169,8 +176,7 @@ void NeighborList::build(ParticleState& p, const LeesEdwardsBox& box, int thread
   }
 
   const bool sorted = sort_particles;
-  constexpr double kMagic = 6755399441055744.0;  // 1.5 * 2^52: round to nearest, as minimum_image
-  const double inv_lx = 1.0 / box.lx, inv_lz = 1.0 / box.lz, half_ly = 0.5 * box.ly;
+  const Image minimum_image(box);
   threads = std::max(1, threads);
   tl_i_.resize(threads);
   tl_j_.resize(threads);
@@ -198,10 +204,9 @@ void NeighborList::build(ParticleState& p, const LeesEdwardsBox& box, int thread
       if (sorted) {
         // Sorted by cell, particle k is cell_members_[k]: the members of a cell before i's all
         // have j < i, those of a cell after it j > i, and in i's own cell j > i are those after
-        // it: half the candidates, and no test per candidate. A candidate is written unconditionally and kept by advancing the end (no unpredictable
-        // branch); the image uses 1/L (a pair within the cutoff is far from the half-box
-        // distance where the two roundings could differ: the box is at least two cutoffs wide).
-        // The same pairs, in the same order, as the general loop.
+        // it: half the candidates, and no test per candidate. A candidate is written
+        // unconditionally and kept by advancing the end (no unpredictable branch). The same
+        // pairs, in the same order, as the general loop below.
         std::size_t room = 0;
         for (int s = 0; s < ns; ++s)
           if (stencil[s] >= c) room += static_cast<std::size_t>(cell_start_[stencil[s] + 1] - cell_start_[stencil[s]]);
@@ -220,16 +225,7 @@ void NeighborList::build(ParticleState& p, const LeesEdwardsBox& box, int thread
           const int first = cc == c ? ii + 1 : cell_start_[cc];
           for (int j = first; j < cell_start_[cc + 1]; ++j) {
             const Body& bj = p.body[j];
-            Vec3 d{bi.x - bj.x, bi.y - bj.y, bi.z - bj.z};
-            if (d.y > half_ly) {
-              d.y -= box.ly;
-              d.x -= box.offset;
-            } else if (d.y < -half_ly) {
-              d.y += box.ly;
-              d.x += box.offset;
-            }
-            d.x -= box.lx * ((d.x * inv_lx + kMagic) - kMagic);
-            d.z -= box.lz * ((d.z * inv_lz + kMagic) - kMagic);
+            const Vec3 d = minimum_image({bi.x - bj.x, bi.y - bj.y, bi.z - bj.z});
             const double rc = bi.radius + bj.radius + skin_;
             out_i[used] = ii;
             out_j[used] = j;
@@ -252,7 +248,7 @@ void NeighborList::build(ParticleState& p, const LeesEdwardsBox& box, int thread
           const std::int32_t j = cell_members_[m];
           if (j <= static_cast<std::int32_t>(i)) continue;
           const Body& bj = p.body[j];
-          const Vec3 d = minimum_image({bi.x - bj.x, bi.y - bj.y, bi.z - bj.z}, box);
+          const Vec3 d = minimum_image({bi.x - bj.x, bi.y - bj.y, bi.z - bj.z});
           const double rc = bi.radius + bj.radius + skin_;
           if (dot(d, d) < rc * rc) {
             li.push_back(static_cast<std::int32_t>(i));
