@@ -89,8 +89,10 @@ bool Simulation::compute_forces(bool with_stress, double kick, bool kick_ahead) 
     with_stress = true;
   } else {
     // With several threads the fused write-out is slower than a separate kick pass (measured:
-    // N = 2000, 2 threads, 70 against 41 + 3 us), so it is a one-thread optimisation.
-    kicked = kick != 0 && !lubrication_ && threads_ == 1;
+    // N = 2000, 2 threads, 70 against 41 + 3 us), so it is a one-thread optimisation. The caller
+    // asks for it only where the contact forces are all the kick applies (dry scenes, and wet
+    // ones whose lubrication is a once-per-step implicit solve: not in p.force).
+    kicked = kick != 0 && threads_ == 1;
     kicked_ahead_ = kicked && kick_ahead;
     contact_forces_.compute(particles_, box_, neighbors_, law_, scene_.run.dt, threads_, with_stress, stats_,
                             kicked ? kick : 0.0, kicked_ahead_ ? 2 : 1);
@@ -178,12 +180,17 @@ void Simulation::step(bool with_stress, bool observed) {
   const bool implicit = lubrication_ && lubrication_->params().scheme == LubricationParams::Scheme::Implicit;
   const bool once = implicit && lubrication_->params().split == LubricationParams::Split::OncePerStep;
   const bool fused_kick = !lubrication_;
+  // The second half kick (and, when nobody looks in between, the next step's first) in the
+  // contact loop's write-out: dry scenes, and wet ones solved once per step (the solve works on
+  // the kicked velocities whoever kicked them; explicit lubrication adds to p.force after the
+  // contact loop, and one solve per half kick sits between the kick and the next step).
+  const bool writeout_kick = !lubrication_ || once;
   // The previous step's write-out may already have applied this step's first half kick.
   const bool ahead = kicked_ahead_;
   kicked_ahead_ = false;
   const std::int32_t* rows = contact_forces_.thread_rows(particles_.size(), threads_);
   if (!fused_kick) {
-    kick(particles_, 0.5 * dt, threads_, default_simd_path(), rows);
+    if (!ahead) kick(particles_, 0.5 * dt, threads_, default_simd_path(), rows);
     if (once)
       lubricate(dt, stress, dt);
     else
@@ -200,14 +207,14 @@ void Simulation::step(bool with_stress, bool observed) {
   if (lubrication_) lubrication_->invalidate_geometry();
   if (!dr.finite) unstable("a position or velocity is no longer finite");
   if (neighbors_.needs_rebuild(dr.max_displacement, box_)) neighbors_.build(particles_, box_, threads_);
-  // Dry scenes: the second half kick in the contact loop's last pass (the same bits). When
+  // Dry and once-per-step wet scenes: the second half kick in the contact loop's last pass (the same bits). When
   // nobody looks at the velocities between this step and the next (no sample, no audit, a
   // protocol that changes nothing after the forces), the next step's first half kick is applied
   // in the same pass, right after (the same operations as in its own pass: the same bits), and
   // the next step only drifts.
   const bool kick_ahead = !observed && !stress && !audit_ && !particle_stress_requested_ &&
                           !protocol_->changes_state();
-  if (!compute_forces(stress, fused_kick ? 0.5 * dt : 0.0, kick_ahead))
+  if (!compute_forces(stress, writeout_kick ? 0.5 * dt : 0.0, kick_ahead))
     kick(particles_, 0.5 * dt, threads_, default_simd_path(), contact_forces_.thread_rows(particles_.size(), threads_));
   if (implicit && !once) lubricate(0.5 * dt, stress, 0.5 * dt);
   Tensor3 virial = stats_.virial;

@@ -377,10 +377,10 @@ TEST(Integration, Avx512AndScalarLoopsAreTheSameBitForBit) {
   }
 }
 
-TEST(Integration, KickAheadGivesTheSameTrajectoryBitForBit) {
-  // Dry fixed-volume steps that are not sampled apply the next step's first half kick in the
-  // force pass; the trajectory, the samples and a restart must be those without it.
-  Scene s = packed_scene(300, 0.6, 1e-2, 9);
+namespace {
+// Steps that are not sampled apply the next step's first half kick in the force pass; the
+// trajectory, the samples and a restart must be those without it.
+void check_kick_ahead_is_bit_for_bit(const Scene& s) {
   Simulation a(s), b(s);  // a: observed only when sampled; b: after every step
   a.prepare();
   b.prepare();
@@ -392,6 +392,7 @@ TEST(Integration, KickAheadGivesTheSameTrajectoryBitForBit) {
       ASSERT_EQ(std::memcmp(a.particles().body.data(), b.particles().body.data(), a.particles().size() * sizeof(Body)), 0)
           << "step " << k;
       EXPECT_EQ(a.sample().kinetic.xy(), b.sample().kinetic.xy());
+      EXPECT_EQ(a.sample().pair().xy(), b.sample().pair().xy());
     }
   }
   // After an unsampled step the velocities differ by the half kick applied ahead ...
@@ -415,6 +416,24 @@ TEST(Integration, KickAheadGivesTheSameTrajectoryBitForBit) {
     b.step(k == 199);
   }
   EXPECT_EQ(std::memcmp(c.particles().body.data(), b.particles().body.data(), b.particles().size() * sizeof(Body)), 0);
+}
+}  // namespace
+
+TEST(Integration, KickAheadGivesTheSameTrajectoryBitForBit) {
+  // Dry fixed-volume steps.
+  check_kick_ahead_is_bit_for_bit(packed_scene(300, 0.6, 1e-2, 9));
+}
+
+TEST(Integration, KickAheadGivesTheSameTrajectoryBitForBitForAWetScene) {
+  // The implicit solve once per step works on the kicked velocities whoever kicked them: the
+  // write-out kicks wet scenes too, with and without the log-order terms.
+  Scene s = packed_scene(300, 0.58, 1e-2, 9);
+  Scene::Lubrication l;
+  l.viscosity = 1.0;
+  s.lubrication = l;
+  check_kick_ahead_is_bit_for_bit(s);
+  s.lubrication->log_terms = true;
+  check_kick_ahead_is_bit_for_bit(s);
 }
 
 TEST(Integration, KickInTheContactLoopIsComputeThenKickBitForBit) {
