@@ -46,8 +46,11 @@ void finish(Store& store, const Job& job, double sigma_xy, double sigma_yy, doub
   summary["shear_rate"] = quantity(rate, 0.0);
   summary["inertial_number"] = quantity(rate / std::sqrt(sigma_yy), 0.005 * rate / std::sqrt(sigma_yy));
   summary["z"] = quantity(4.0, 0.01);
-  // A wet run reports its viscous number J = eta gdot / Sigma_yy.
-  if (viscosity > 0) summary["viscous_number"] = quantity(viscosity * rate / sigma_yy, 0.01 * viscosity * rate / sigma_yy);
+  // A wet run reports its viscous number J = eta gdot / Sigma_yy and Stokes number gdot / eta.
+  if (viscosity > 0) {
+    summary["viscous_number"] = quantity(viscosity * rate / sigma_yy, 0.01 * viscosity * rate / sigma_yy);
+    summary["stokes_number"] = quantity(rate / viscosity, 0.0);
+  }
   Timeseries ts;
   ts.columns = {"step", "strain", "measured", "sigma_xy", "sigma_yy", "shear_rate"};
   for (std::size_t k = 0; k < series.size(); ++k)
@@ -299,12 +302,13 @@ TEST(AnalysisCli, WetCampaignIsAnalysedAndDrawnAgainstJ) {
     EXPECT_LT(row["J_hi"].get<double>(), 0.01 * 3.1);
   }
   EXPECT_EQ(pink, 2) << text;
-  // J is a query column too (alias of viscous_number).
-  ASSERT_EQ(cli(dir, {"query", db, "--where", "sigma_yy=1e-2 and shear_rate=1e-3", "--columns", "J,mu", "--format", "csv"},
+  // J and St are query columns too (aliases of viscous_number and stokes_number).
+  ASSERT_EQ(cli(dir, {"query", db, "--where", "sigma_yy=1e-2 and shear_rate=1e-3", "--columns", "J,St,mu", "--format", "csv"},
                 &out, &err), 0)
       << err;
-  EXPECT_NE(out.find("J,J_stderr,mu"), std::string::npos) << out;
+  EXPECT_NE(out.find("J,J_stderr,St,St_stderr,mu"), std::string::npos) << out;
   EXPECT_NE(out.find("\n0.01,"), std::string::npos) << out;
+  EXPECT_NE(out.find(",0.01,"), std::string::npos) << "St = 1e-3 / 0.1: " << out;
   if (have_gnuplot()) {
     for (const char* figure : {"mu_J", "phi_J", "fixed_rate"}) {
       const std::string png = dir.path(std::string(figure) + ".png");
