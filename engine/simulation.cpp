@@ -94,8 +94,14 @@ bool Simulation::compute_forces(bool with_stress, double kick, bool kick_ahead) 
     // ones whose lubrication is a once-per-step implicit solve: not in p.force).
     kicked = kick != 0 && threads_ == 1;
     kicked_ahead_ = kicked && kick_ahead;
-    contact_forces_.compute(particles_, box_, neighbors_, law_, scene_.run.dt, threads_, with_stress, stats_,
-                            kicked ? kick : 0.0, kicked_ahead_ ? 2 : 1);
+    // Wet scenes: the contact loop's screen also lists the pairs in lubrication range for the
+    // next collection (the same pairs and values as the lubrication's own screen; one pass over
+    // the list less), valid until positions or the box change (invalidate_geometry).
+    lub::ScreenOutput* near = lubrication_ ? lubrication_->near_pairs(neighbors_.size()) : nullptr;
+    if (contact_forces_.compute(particles_, box_, neighbors_, law_, scene_.run.dt, threads_, with_stress, stats_,
+                                kicked ? kick : 0.0, kicked_ahead_ ? 2 : 1, near,
+                                lubrication_ ? lubrication_->params().h_max : 0.0))
+      lubrication_->near_pairs_listed(neighbors_.generation());
   }
   if (lubrication_ && lubrication_->params().scheme == LubricationParams::Scheme::Explicit) {
     lubrication_->add_forces(particles_, box_, neighbors_, with_stress, lub_stats_);

@@ -15,6 +15,7 @@
 #include <sstream>
 #include <string>
 
+#include "contact/contact_forces.hpp"
 #include "lubrication/lubrication_kernels.hpp"
 #include "lubrication/squeeze_lubrication.hpp"
 #include "simulation.hpp"
@@ -174,6 +175,54 @@ TEST(LubricationKernels, VectorAndScalarScreeningAgreeOnAnyRange) {
   }
   for (int c = 0; c < 3; ++c) EXPECT_EQ(g[0][c], g[1][c]);
   EXPECT_EQ(g[0][0][0], std::sqrt(0.01 * s.c[0]) * s.nx[0]);
+}
+
+TEST(LubricationKernels, ContactLoopListsTheSamePairsAsTheScreen) {
+  // Wet scenes take the pairs in range from the contact loop's own screen: the same pairs and
+  // values as lub::Kernels::screen, bit for bit, with and without the stress sum; and forces,
+  // torques and springs are those of the loop without the listing.
+  REQUIRE_AVX512();
+  const Simulation& sim = wet_state();
+  LubricationParams lp;
+  const std::size_t np = sim.neighbors().size();
+  const Screened ref = screen(lub::kernels(SimdPath::Avx512), sim.particles(), sim.box(), sim.neighbors(), 0, np, lp);
+  long crossing = 0;
+  for (std::size_t k = 0; k < ref.count; ++k) crossing += ref.dvx[k] != 0;
+  ASSERT_GT(crossing, 5) << "pairs across the sheared boundary";
+  for (const bool stress : {false, true}) {
+    SCOPED_TRACE(stress ? "with the stress" : "without the stress");
+    ParticleState p = sim.particles(), q = sim.particles();
+    NeighborList list = sim.neighbors(), list2 = sim.neighbors();
+    ContactForces cf, plain;
+    cf.set_kernel(SimdPath::Avx512);
+    plain.set_kernel(SimdPath::Avx512);
+    const HookeanContact law = HookeanContact::make(1.0, 0.5, 0.5);
+    Screened got;
+    for (auto* v : {&got.i, &got.j}) v->resize(np + 1);
+    for (auto* v : {&got.dx, &got.dy, &got.dz, &got.dvx, &got.ri, &got.rj, &got.nx, &got.ny, &got.nz, &got.c, &got.shift})
+      v->resize(np + 1);
+    lub::ScreenOutput out{got.i.data(), got.j.data(), got.dx.data(), got.dy.data(), got.dz.data(), got.dvx.data(),
+                          got.ri.data(), got.rj.data(), 123};
+    ContactStepStats st, st2;
+    ASSERT_TRUE(cf.compute(p, sim.box(), list, law, 0.01, 1, stress, st, 0.0, 1, &out, lp.h_max));
+    EXPECT_FALSE(plain.compute(q, sim.box(), list2, law, 0.01, 1, stress, st2));
+    got.count = out.count;
+    lub::kernels(SimdPath::Avx512)
+        .values({got.dx.data(), got.dy.data(), got.dz.data(), got.dvx.data(), got.ri.data(), got.rj.data(),
+                 got.nx.data(), got.ny.data(), got.nz.data(), got.c.data(), got.shift.data(), got.count,
+                 6.0 * std::numbers::pi * lp.viscosity, lp.h_min});
+    expect_same(ref, got);
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      ASSERT_EQ(p.force[i].x, q.force[i].x);
+      ASSERT_EQ(p.torque[i].z, q.torque[i].z);
+    }
+    for (std::size_t k = 0; k < np; ++k) ASSERT_EQ(list.history[k].y, list2.history[k].y);
+    EXPECT_EQ(st.virial, st2.virial);
+    // Two threads: no listing (the ranges would list out of order); the caller screens itself.
+    ParticleState r = sim.particles();
+    NeighborList list3 = sim.neighbors();
+    EXPECT_FALSE(cf.compute(r, sim.box(), list3, law, 0.01, 2, stress, st, 0.0, 1, &out, lp.h_max));
+  }
 }
 
 TEST(LubricationKernels, VectorAndScalarDiagonalProductAgree) {

@@ -74,14 +74,15 @@ void scalar_pairs(const Params& P, const HookeanContact& law, const Range& r, st
 
 using VectorKernel = std::size_t (*)(const Params&, const Range&, Accum&);
 
-VectorKernel vector_kernel(PairKernel k, bool stress, bool spill) {
+VectorKernel vector_kernel(PairKernel k, bool stress, bool spill, bool near) {
 #if defined(GRAINS_HAVE_AVX512_KERNEL)
   if (k == PairKernel::Avx512) {
     if (spill) return stress ? pair_loop::avx512_forces_spill_stress : pair_loop::avx512_forces_spill;
+    if (near) return stress ? pair_loop::avx512_forces_stress_near : pair_loop::avx512_forces_near;
     return stress ? pair_loop::avx512_forces_stress : pair_loop::avx512_forces;
   }
 #else
-  (void)k; (void)stress; (void)spill;
+  (void)k; (void)stress; (void)spill; (void)near;
 #endif
   return nullptr;
 }
@@ -101,13 +102,12 @@ void ContactForces::set_kernel(PairKernel k) {
   kernel_ = k;
 }
 
-void ContactForces::compute(ParticleState& p, const LeesEdwardsBox& box, NeighborList& list,
+bool ContactForces::compute(ParticleState& p, const LeesEdwardsBox& box, NeighborList& list,
                             const HookeanContact& law, double dt, int threads, bool with_stress,
-                            ContactStepStats& stats, double kick, int kicks) {
-  if (with_stress)
-    run<true>(p, box, list, law, dt, threads, stats, kick, kicks);
-  else
-    run<false>(p, box, list, law, dt, threads, stats, kick, kicks);
+                            ContactStepStats& stats, double kick, int kicks, lub::ScreenOutput* near,
+                            double near_h_max) {
+  if (with_stress) return run<true>(p, box, list, law, dt, threads, stats, kick, kicks, near, near_h_max);
+  return run<false>(p, box, list, law, dt, threads, stats, kick, kicks, near, near_h_max);
 }
 
 void ContactForces::plan(const NeighborList& list, std::size_t n, int nt) {
@@ -161,9 +161,9 @@ void ContactForces::plan(const NeighborList& list, std::size_t n, int nt) {
 }
 
 template <bool kStress>
-void ContactForces::run(ParticleState& p, const LeesEdwardsBox& box, NeighborList& list,
+bool ContactForces::run(ParticleState& p, const LeesEdwardsBox& box, NeighborList& list,
                         const HookeanContact& law, double dt, int threads, ContactStepStats& stats,
-                        double kick, int kicks) {
+                        double kick, int kicks, lub::ScreenOutput* near, double near_h_max) {
   const std::size_t n = p.size();
   const int nt = std::max(1, threads);
   plan(list, n, nt);
@@ -187,7 +187,10 @@ void ContactForces::run(ParticleState& p, const LeesEdwardsBox& box, NeighborLis
   P.jump = box.velocity_jump();
 
   const bool spill = nt > 1;
-  const VectorKernel vec = vector_kernel(kernel_, kStress, spill);
+  // The near pairs only from the one-range vector kernel (it lists them in list order).
+  const VectorKernel vec = vector_kernel(kernel_, kStress, spill, near != nullptr && !spill);
+  const bool listing = near != nullptr && !spill && vec != nullptr;
+  if (listing) near->count = 0;
   Wrench* __restrict w = wrench_.data();
   Vec3* __restrict force = p.force.data();
   Vec3* __restrict torque = p.torque.data();
@@ -196,7 +199,8 @@ void ContactForces::run(ParticleState& p, const LeesEdwardsBox& box, NeighborLis
   const std::size_t prefetch = n * (sizeof(Body) + sizeof(Wrench)) > (std::size_t{1} << 20) ? 64 : 0;
   auto pairs = [&](int r) {
     const Range R{p.body.data(), list.pair_i.data(), list.pair_j.data(), spill ? dest_j_.data() : nullptr,
-                  list.history.data(), w, first_pair_[r], first_pair_[r + 1], prefetch};
+                  list.history.data(), w, first_pair_[r], first_pair_[r + 1], prefetch,
+                  listing ? near : nullptr, near_h_max};
     Accum& acc = accum_[r];
     const std::size_t from = vec ? vec(P, R, acc) : R.begin;
     if (spill)
@@ -277,6 +281,7 @@ void ContactForces::run(ParticleState& p, const LeesEdwardsBox& box, NeighborLis
     stats.worst_i = list.pair_i[worst];
     stats.worst_j = list.pair_j[worst];
   }
+  return listing;
 }
 
 }  // namespace grains

@@ -51,9 +51,13 @@ class ContactForces {
   // them out also applies the half kick v += kick F/m, w += kick T/I with them (the operations
   // of integrate/velocity_verlet's kick(), the same bits): one pass over the particles less.
   // kicks = 2 applies it twice in a row (the next step's first half kick too, as its own pass would).
-  void compute(ParticleState& p, const LeesEdwardsBox& box, NeighborList& list,
+  // near (wet scenes): also list the pairs with gap <= near_h_max into it, as the lubrication's
+  // screen would (lub::Kernels::screen: the same pairs and values, in list order), when the
+  // AVX-512 kernel runs on one thread; returns whether it did (else near is untouched).
+  bool compute(ParticleState& p, const LeesEdwardsBox& box, NeighborList& list,
                const HookeanContact& law, double dt, int threads, bool with_stress,
-               ContactStepStats& stats, double kick = 0, int kicks = 1);
+               ContactStepStats& stats, double kick = 0, int kicks = 1, lub::ScreenOutput* near = nullptr,
+               double near_h_max = 0);
 
   // The particle ranges of the threads of the last call (threads + 1 bounds), for the
   // integrator to move each thread's own particles; null with one thread or before a call
@@ -74,8 +78,9 @@ class ContactForces {
 
  private:
   template <bool kStress>
-  void run(ParticleState& p, const LeesEdwardsBox& box, NeighborList& list,
-           const HookeanContact& law, double dt, int threads, ContactStepStats& stats, double kick, int kicks);
+  bool run(ParticleState& p, const LeesEdwardsBox& box, NeighborList& list,
+           const HookeanContact& law, double dt, int threads, ContactStepStats& stats, double kick, int kicks,
+           lub::ScreenOutput* near, double near_h_max);
   // Thread ranges and spill slots for this list and thread count (kept until either changes).
   void plan(const NeighborList& list, std::size_t n, int threads);
 

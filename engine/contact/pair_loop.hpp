@@ -13,6 +13,7 @@
 #include <cstdint>
 
 #include "core/vec3.hpp"
+#include "lubrication/lubrication_kernels.hpp"
 #include "state/particles.hpp"
 
 namespace grains::pair_loop {
@@ -44,6 +45,11 @@ struct Range {
   Wrench* wrench;
   std::size_t begin, end;
   std::size_t prefetch;  // pairs ahead to prefetch partners' rows for (0: none; all in cache)
+  // Wet scenes (the *_near kernels): the pairs with gap h <= near_h_max, appended in list order
+  // to `near` exactly as lub::Kernels::screen selects and describes them (lubrication_kernels.hpp),
+  // from the distances the contact screen computes anyway; null: none.
+  lub::ScreenOutput* near = nullptr;
+  double near_h_max = 0;
 };
 
 // Per-thread results; the kernels add to what is there.
@@ -70,6 +76,9 @@ std::size_t avx512_forces(const Params& p, const Range& r, Accum& a);
 std::size_t avx512_forces_stress(const Params& p, const Range& r, Accum& a);
 std::size_t avx512_forces_spill(const Params& p, const Range& r, Accum& a);
 std::size_t avx512_forces_spill_stress(const Params& p, const Range& r, Accum& a);
+// One range (no spill slots), also listing the pairs near contact into r.near.
+std::size_t avx512_forces_near(const Params& p, const Range& r, Accum& a);
+std::size_t avx512_forces_stress_near(const Params& p, const Range& r, Accum& a);
 // Particles [lo, hi): force and torque out of the rows, rows cleared, and with kick != 0 the
 // half kick v += kick F/m, w += kick T/I (the integrator's kick_one, the same bits), `kicks`
 // times in a row (2: this step's second half kick and the next step's first, as two passes).

@@ -233,8 +233,10 @@ GRAINS_INLINE __mmask8 touching(__m512d dx, __m512d dy, __m512d dz, __m512d sum_
   return _mm512_cmp_pd_mask(r2, mul(sum_r, sum_r), _CMP_NGE_UQ);
 }
 
-// Screens listed pairs [k0, k0 + 8) (lanes in `valid`) into the queue.
-template <bool kSpill>
+// Screens listed pairs [k0, k0 + 8) (lanes in `valid`) into the queue; with kNear, also appends
+// those within R.near_h_max of contact to R.near (the lubrication screen's selection and values,
+// operation for operation: the same minimum image, distance, radii and velocity shift).
+template <bool kSpill, bool kNear>
 GRAINS_INLINE void screen(const Consts& C, const Range& R, std::size_t k0, __mmask8 valid, Queue& q) {
   const Body* __restrict body = R.body;
   if (R.prefetch != 0 && k0 + 8 + R.prefetch <= R.end) {
@@ -262,6 +264,27 @@ GRAINS_INLINE void screen(const Consts& C, const Range& R, std::size_t k0, __mma
   __mmask8 up, down;
   image(C, dx, dy, dz, up, down);
   const __mmask8 touch = touching(dx, dy, dz, add(a.r, b.r)) & valid;
+  if constexpr (kNear) {
+    lub::ScreenOutput& o = *R.near;
+    const __m512d reach = add(add(a.r, b.r), set1(R.near_h_max));
+    const __m512d r2 = add(add(mul(dx, dx), mul(dy, dy)), mul(dz, dz));
+    const __mmask8 maybe = _mm512_cmp_pd_mask(r2, mul(mul(reach, reach), set1(1.0 + 1e-9)), _CMP_NGT_UQ) & valid;
+    if (maybe) {
+      const __m512d h = sub(sub(_mm512_sqrt_pd(r2), a.r), b.r);
+      const __mmask8 keep = _mm512_cmp_pd_mask(h, set1(R.near_h_max), _CMP_NGT_UQ) & maybe;
+      const __m512d dvx = _mm512_mask_blend_pd(down, _mm512_maskz_mov_pd(up, _mm512_xor_pd(C.jump, C.sign)), C.jump);
+      const std::size_t at = o.count;
+      _mm256_mask_compressstoreu_epi32(o.i + at, keep, iv);
+      _mm256_mask_compressstoreu_epi32(o.j + at, keep, jv);
+      _mm512_mask_compressstoreu_pd(o.dx + at, keep, dx);
+      _mm512_mask_compressstoreu_pd(o.dy + at, keep, dy);
+      _mm512_mask_compressstoreu_pd(o.dz + at, keep, dz);
+      _mm512_mask_compressstoreu_pd(o.dvx + at, keep, dvx);
+      _mm512_mask_compressstoreu_pd(o.ri + at, keep, a.r);
+      _mm512_mask_compressstoreu_pd(o.rj + at, keep, b.r);
+      o.count = at + static_cast<std::size_t>(__builtin_popcount(keep));
+    }
+  }
   const __m256i kv = _mm256_add_epi32(_mm256_set1_epi32(static_cast<int>(k0)), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
   const int at = q.count;
   _mm256_storeu_si256(reinterpret_cast<__m256i*>(q.i + at), _mm256_maskz_compress_epi32(touch, iv));
@@ -417,7 +440,7 @@ GRAINS_INLINE void contacts(const Consts& C, const Range& R, const Queue& q, int
   add_row(wrench + dj[7], zj2);
 }
 
-template <bool kStress, bool kSpill>
+template <bool kStress, bool kSpill, bool kNear = false>
 std::size_t run(const Params& P, const Range& R, Accum& A) {
   Consts C;
   C.ly = set1(P.ly);
@@ -450,9 +473,9 @@ std::size_t run(const Params& P, const Range& R, Accum& A) {
   Queue q;
   for (std::size_t k = R.begin; k < R.end;) {
     const std::size_t block_end = R.end - k > kBlock ? k + kBlock : R.end;  // (no std::min: see above)
-    for (; k + 8 <= block_end; k += 8) screen<kSpill>(C, R, k, 0xFF, q);
+    for (; k + 8 <= block_end; k += 8) screen<kSpill, kNear>(C, R, k, 0xFF, q);
     if (k < block_end) {
-      screen<kSpill>(C, R, k, static_cast<__mmask8>((1u << (block_end - k)) - 1), q);
+      screen<kSpill, kNear>(C, R, k, static_cast<__mmask8>((1u << (block_end - k)) - 1), q);
       k = block_end;
     }
     int at = 0;
@@ -541,5 +564,7 @@ std::size_t avx512_forces(const Params& p, const Range& r, Accum& a) { return ru
 std::size_t avx512_forces_stress(const Params& p, const Range& r, Accum& a) { return run<true, false>(p, r, a); }
 std::size_t avx512_forces_spill(const Params& p, const Range& r, Accum& a) { return run<false, true>(p, r, a); }
 std::size_t avx512_forces_spill_stress(const Params& p, const Range& r, Accum& a) { return run<true, true>(p, r, a); }
+std::size_t avx512_forces_near(const Params& p, const Range& r, Accum& a) { return run<false, false, true>(p, r, a); }
+std::size_t avx512_forces_stress_near(const Params& p, const Range& r, Accum& a) { return run<true, false, true>(p, r, a); }
 
 }  // namespace grains::pair_loop

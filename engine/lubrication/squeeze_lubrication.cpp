@@ -44,18 +44,26 @@ inline void inverse_mul(const double* inv, std::size_t i, const double x[3], dou
 }
 }  // namespace
 
-void SqueezeLubrication::collect(const ParticleState& p, const LeesEdwardsBox& box, const NeighborList& list) {
-  const std::size_t np = list.size();
+lub::ScreenOutput* SqueezeLubrication::near_pairs(std::size_t listed) {
   // The scalar screen writes each listed pair before deciding whether it stays: one spare slot.
-  const std::size_t cap = np + 1;
+  const std::size_t cap = listed + 1;
   for (auto* v : {&pi_, &pj_}) v->resize(cap);
   for (auto* v : {&dx_, &dy_, &dz_, &dvx_, &ri_, &rj_, &nx_, &ny_, &nz_, &c_, &shift_}) v->resize(cap);
-  lub::ScreenInput in{list.pair_i.data(), list.pair_j.data(), p.body.data(), 0, np,
-                      box.lx, box.ly, box.lz, 0.5 * box.ly, box.offset, box.velocity_jump(), p_.h_max};
-  lub::ScreenOutput out{pi_.data(), pj_.data(), dx_.data(), dy_.data(), dz_.data(), dvx_.data(), ri_.data(),
-                        rj_.data(), 0};
-  kern_->screen(in, out);
-  pairs_ = out.count;
+  near_out_ = {pi_.data(), pj_.data(), dx_.data(), dy_.data(), dz_.data(), dvx_.data(), ri_.data(), rj_.data(), 0};
+  near_listed_ = false;
+  return &near_out_;
+}
+
+void SqueezeLubrication::collect(const ParticleState& p, const LeesEdwardsBox& box, const NeighborList& list) {
+  if (near_listed_ && near_generation_ == list.generation()) {
+    pairs_ = near_out_.count;  // the contact loop screened the list for the same positions
+  } else {
+    lub::ScreenOutput& out = *near_pairs(list.size());
+    lub::ScreenInput in{list.pair_i.data(), list.pair_j.data(), p.body.data(), 0, list.size(),
+                        box.lx, box.ly, box.lz, 0.5 * box.ly, box.offset, box.velocity_jump(), p_.h_max};
+    kern_->screen(in, out);
+    pairs_ = out.count;
+  }
   const lub::PairValues v{dx_.data(), dy_.data(), dz_.data(), dvx_.data(), ri_.data(), rj_.data(),
                           nx_.data(), ny_.data(), nz_.data(), c_.data(),  shift_.data(), pairs_,
                           6.0 * std::numbers::pi * p_.viscosity, p_.h_min};

@@ -90,8 +90,22 @@ class SqueezeLubrication {
   long solves() const { return solves_; }
   long total_iterations() const { return total_iterations_; }
 
-  // Positions, the neighbour list or the box changed: the cached geometry is stale.
-  void invalidate_geometry() { geometry_valid_ = false; }
+  // Positions, the neighbour list or the box changed: the cached geometry (and any pairs the
+  // contact loop listed) is stale.
+  void invalidate_geometry() {
+    geometry_valid_ = false;
+    near_listed_ = false;
+  }
+
+  // The contact loop may list the pairs in range for the next collection, as its screen would
+  // (lub::Kernels::screen; the same pairs and values, in list order): near_pairs() gives it the
+  // screen's buffers, sized for the list's `listed` pairs; near_pairs_listed() says it filled
+  // them, for the positions, list and box of now; the next collection then skips its screen.
+  lub::ScreenOutput* near_pairs(std::size_t listed);
+  void near_pairs_listed(std::uint64_t list_generation) {
+    near_listed_ = true;
+    near_generation_ = list_generation;
+  }
 
   // Largest explicit time step that is stable for a pair at h_min (tightest pair of the scene).
   static double explicit_time_step_limit(const LubricationParams& p, double r_min, double density);
@@ -109,6 +123,9 @@ class SqueezeLubrication {
   LubricationParams p_;
   const lub::Kernels* kern_;
   bool geometry_valid_ = false;
+  bool near_listed_ = false;  // pi_ .. rj_ hold near_out_.count pairs listed by the contact loop
+  std::uint64_t near_generation_ = 0;  // for the neighbour list of this generation
+  lub::ScreenOutput near_out_{};
   double geometry_h_ = 0;
   long solves_ = 0, total_iterations_ = 0;
   // The previous solve's velocity change (the warm start's extrapolation; per particle x, y, z),
