@@ -19,6 +19,7 @@
 #include <cstdint>
 
 #include "contact/pair_loop.hpp"
+#include "lubrication/near_pairs_avx512.hpp"
 
 namespace grains::pair_loop {
 namespace {
@@ -264,27 +265,9 @@ GRAINS_INLINE void screen(const Consts& C, const Range& R, std::size_t k0, __mma
   __mmask8 up, down;
   image(C, dx, dy, dz, up, down);
   const __mmask8 touch = touching(dx, dy, dz, add(a.r, b.r)) & valid;
-  if constexpr (kNear) {
-    lub::ScreenOutput& o = *R.near;
-    const __m512d reach = add(add(a.r, b.r), set1(R.near_h_max));
-    const __m512d r2 = add(add(mul(dx, dx), mul(dy, dy)), mul(dz, dz));
-    const __mmask8 maybe = _mm512_cmp_pd_mask(r2, mul(mul(reach, reach), set1(1.0 + 1e-9)), _CMP_NGT_UQ) & valid;
-    if (maybe) {
-      const __m512d h = sub(sub(_mm512_sqrt_pd(r2), a.r), b.r);
-      const __mmask8 keep = _mm512_cmp_pd_mask(h, set1(R.near_h_max), _CMP_NGT_UQ) & maybe;
-      const __m512d dvx = _mm512_mask_blend_pd(down, _mm512_maskz_mov_pd(up, _mm512_xor_pd(C.jump, C.sign)), C.jump);
-      const std::size_t at = o.count;
-      _mm256_mask_compressstoreu_epi32(o.i + at, keep, iv);
-      _mm256_mask_compressstoreu_epi32(o.j + at, keep, jv);
-      _mm512_mask_compressstoreu_pd(o.dx + at, keep, dx);
-      _mm512_mask_compressstoreu_pd(o.dy + at, keep, dy);
-      _mm512_mask_compressstoreu_pd(o.dz + at, keep, dz);
-      _mm512_mask_compressstoreu_pd(o.dvx + at, keep, dvx);
-      _mm512_mask_compressstoreu_pd(o.ri + at, keep, a.r);
-      _mm512_mask_compressstoreu_pd(o.rj + at, keep, b.r);
-      o.count = at + static_cast<std::size_t>(__builtin_popcount(keep));
-    }
-  }
+  if constexpr (kNear)
+    lub::append_near_pairs(*R.near, iv, jv, dx, dy, dz, a.r, b.r, up, down, valid, R.near_h_max,
+                           _mm512_cvtsd_f64(C.jump));
   const __m256i kv = _mm256_add_epi32(_mm256_set1_epi32(static_cast<int>(k0)), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
   const int at = q.count;
   _mm256_storeu_si256(reinterpret_cast<__m256i*>(q.i + at), _mm256_maskz_compress_epi32(touch, iv));

@@ -4,6 +4,7 @@
 #include <immintrin.h>
 
 #include "lubrication/lubrication_kernels.hpp"
+#include "lubrication/near_pairs_avx512.hpp"
 #include "state/particles.hpp"
 
 namespace grains::lub {
@@ -57,7 +58,6 @@ GRAINS_INLINE Rows load_rows(const Body* body, const std::int32_t* idx) {
 void screen(const ScreenInput& in, ScreenOutput& out) {
   const Body* body = static_cast<const Body*>(in.body);
   const double inv_lx = 1.0 / in.lx, inv_lz = 1.0 / in.lz;
-  std::size_t at = out.count;
   for (std::size_t k = in.begin; k < in.end; k += kLanes) {
     const __mmask8 valid = in.end - k >= kLanes ? 0xFF : static_cast<__mmask8>((1u << (in.end - k)) - 1);
     const __m256i iv = _mm256_maskz_loadu_epi32(valid, in.pair_i + k);
@@ -75,27 +75,10 @@ void screen(const ScreenInput& in, ScreenOutput& out) {
     dx = _mm512_mask_sub_pd(dx, up, dx, set1(in.offset));
     dy = _mm512_mask_add_pd(dy, down, dy, set1(in.ly));
     dx = _mm512_mask_add_pd(dx, down, dx, set1(in.offset));
-    const __m512d dvx = _mm512_mask_blend_pd(down, _mm512_maskz_mov_pd(up, set1(-in.jump)), set1(in.jump));
     dx = wrap(dx, in.lx, inv_lx);
     dz = wrap(dz, in.lz, inv_lz);
-    const __m512d reach = add(add(ar, br), set1(in.h_max));
-    const __m512d r2 = dot3(dx, dy, dz, dx, dy, dz);
-    const __mmask8 maybe =
-        _mm512_cmp_pd_mask(r2, mul(mul(reach, reach), set1(1.0 + 1e-9)), _CMP_NGT_UQ) & valid;
-    if (!maybe) continue;
-    const __m512d h = sub(sub(_mm512_sqrt_pd(r2), ar), br);
-    const __mmask8 keep = _mm512_cmp_pd_mask(h, set1(in.h_max), _CMP_NGT_UQ) & maybe;
-    _mm256_mask_compressstoreu_epi32(out.i + at, keep, iv);
-    _mm256_mask_compressstoreu_epi32(out.j + at, keep, jv);
-    _mm512_mask_compressstoreu_pd(out.dx + at, keep, dx);
-    _mm512_mask_compressstoreu_pd(out.dy + at, keep, dy);
-    _mm512_mask_compressstoreu_pd(out.dz + at, keep, dz);
-    _mm512_mask_compressstoreu_pd(out.dvx + at, keep, dvx);
-    _mm512_mask_compressstoreu_pd(out.ri + at, keep, ar);
-    _mm512_mask_compressstoreu_pd(out.rj + at, keep, br);
-    at += static_cast<std::size_t>(__builtin_popcount(keep));
+    append_near_pairs(out, iv, jv, dx, dy, dz, ar, br, up, down, valid, in.h_max, in.jump);
   }
-  out.count = at;
 }
 
 void values(const PairValues& p) {
