@@ -19,17 +19,11 @@
 #include <cstdint>
 
 #include "contact/pair_loop.hpp"
+#include "core/avx512_ops.hpp"
 #include "lubrication/near_pairs_avx512.hpp"
 
 namespace grains::pair_loop {
 namespace {
-
-#define GRAINS_INLINE inline __attribute__((always_inline))
-
-GRAINS_INLINE __m512d add(__m512d a, __m512d b) { return _mm512_add_pd(a, b); }
-GRAINS_INLINE __m512d sub(__m512d a, __m512d b) { return _mm512_sub_pd(a, b); }
-GRAINS_INLINE __m512d mul(__m512d a, __m512d b) { return _mm512_mul_pd(a, b); }
-GRAINS_INLINE __m512d set1(double v) { return _mm512_set1_pd(v); }
 
 // 8x8 transpose: on return c[f][l] = r_l[f].
 GRAINS_INLINE void transpose8(__m512d& r0, __m512d& r1, __m512d& r2, __m512d& r3, __m512d& r4, __m512d& r5,

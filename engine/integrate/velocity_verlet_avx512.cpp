@@ -7,12 +7,11 @@
 // points is in an anonymous namespace, and no inline function of the shared headers is called.
 #include <immintrin.h>
 
+#include "core/avx512_ops.hpp"
 #include "integrate/verlet_kernels.hpp"
 
 namespace grains::verlet {
 namespace {
-
-#define GRAINS_INLINE inline __attribute__((always_inline))
 
 struct Consts {
   __m512d h, dt, gdot;

@@ -3,6 +3,7 @@
 // give the same bits. Compiled for AVX-512 F/DQ/VL, entered only when the CPU has them.
 #include <immintrin.h>
 
+#include "core/avx512_ops.hpp"
 #include "lubrication/lubrication_kernels.hpp"
 #include "lubrication/near_pairs_avx512.hpp"
 #include "state/particles.hpp"
@@ -10,11 +11,6 @@
 namespace grains::lub {
 namespace {
 
-#define GRAINS_INLINE inline __attribute__((always_inline))
-GRAINS_INLINE __m512d add(__m512d a, __m512d b) { return _mm512_add_pd(a, b); }
-GRAINS_INLINE __m512d sub(__m512d a, __m512d b) { return _mm512_sub_pd(a, b); }
-GRAINS_INLINE __m512d mul(__m512d a, __m512d b) { return _mm512_mul_pd(a, b); }
-GRAINS_INLINE __m512d set1(double v) { return _mm512_set1_pd(v); }
 GRAINS_INLINE __m512d dot3(__m512d ax, __m512d ay, __m512d az, __m512d bx, __m512d by, __m512d bz) {
   return add(add(mul(ax, bx), mul(ay, by)), mul(az, bz));
 }
