@@ -8,6 +8,8 @@
 //       (default 20000) of Simulation::step exactly as `grains run` drives them: the stress is
 //       accumulated and a full sample (stress, kinetic stress, z, energy) taken every K steps
 //       (default: every 0.01 strain, as a run samples). One JSON line per repeat.
+//       --cg-iterations M (wet scenes): at most M conjugate-gradient iterations per squeeze solve,
+//       converged or not — a measurement of the solver's cost floor, not a way to run (M >= 1).
 //   grains_bench breakdown SCENE STATE [--steps N] [--threads T]
 //       the cost of each part of a step measured alone on the loaded state: pair forces (with
 //       the stress, with the second half kick), neighbour build (and how often the run
@@ -52,6 +54,7 @@ struct Args {
   long steps = 20000;
   int threads = 1, repeats = 1;
   long sample_every = 0;
+  int cg_iterations = 0;  // > 0: cap on the squeeze solve's CG iterations
 };
 
 Args parse(int argc, char** argv) {
@@ -69,6 +72,10 @@ Args parse(int argc, char** argv) {
     else if (o == "--threads") a.threads = std::atoi(v);
     else if (o == "--repeats") a.repeats = std::atoi(v);
     else if (o == "--sample-every") a.sample_every = std::atol(v);
+    else if (o == "--cg-iterations") {
+      a.cg_iterations = std::atoi(v);
+      if (a.cg_iterations < 1) throw InputError("--cg-iterations: got " + std::string(v) + "; allowed: an integer >= 1");
+    }
     else throw InputError("unknown option " + o);
   }
   return a;
@@ -125,11 +132,12 @@ int time_steps(const Args& a, const Scene& s) {
         "{\"n\": %.0f, \"threads\": %d, \"kernel\": \"%s\", \"steps\": %ld, \"seconds\": %.4f, "
         "\"steps_per_second\": %.2f, \"ns_per_particle_step\": %.3f, \"particle_steps_per_second_per_core\": %.4g, "
         "\"pairs_per_particle\": %.3f, \"z\": %.3f, \"neighbor_builds\": %ld, \"steps_per_build\": %.1f, "
-        "\"samples\": %ld, \"sigma_xy\": %.6g, \"max_rss_kb\": %ld, \"rss_bytes_per_particle\": %.1f}\n",
+        "\"samples\": %ld, \"sigma_xy\": %.6g, \"cg_iterations_per_solve\": %.2f, \"max_rss_kb\": %ld, "
+        "\"rss_bytes_per_particle\": %.1f}\n",
         n, a.threads, ContactForces::kernel_name(probe.kernel()), a.steps, dt, a.steps / dt, 1e9 * dt / (a.steps * n),
         a.steps * n / dt / a.threads, sim.neighbors().size() / n, last.z.z, sim.neighbors().builds() - builds0,
         static_cast<double>(a.steps) / std::max(1L, sim.neighbors().builds() - builds0), a.steps / every, sxy,
-        max_rss_kb(), 1024.0 * max_rss_kb() / n);
+        sim.mean_lubrication_iterations(), max_rss_kb(), 1024.0 * max_rss_kb() / n);
     std::fflush(stdout);
   }
   return 0;
@@ -221,7 +229,11 @@ int breakdown(const Args& a, const Scene& s) {
 int main(int argc, char** argv) {
   try {
     const Args a = parse(argc, argv);
-    const Scene s = load_scene_file(a.scene);
+    Scene s = load_scene_file(a.scene);
+    if (a.cg_iterations > 0) {
+      if (!s.lubrication) throw InputError("--cg-iterations: the scene has no lubrication");
+      s.lubrication->max_iterations = a.cg_iterations;
+    }
     if (a.command == "prepare") return prepare(a, s);
     if (a.command == "time") return time_steps(a, s);
     if (a.command == "breakdown") return breakdown(a, s);

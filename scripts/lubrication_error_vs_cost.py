@@ -18,8 +18,14 @@ results/lubrication/log_terms.csv.
 --scaling: wet/dry cost at N = 500, 2000, 8000 (phi = 0.58, gdot_d = 0.01, eta = 1), dry and wet
 runs back to back, median steps/s of --repeats runs each; run it pinned: taskset -c 0.
 
+--floor: the solver's cost floor at N = 2000 (the --scaling scene): `grains_bench time` on one
+sheared state each of the dry and the wet scene, the wet one with the squeeze solve capped at
+1, 2 and 4 conjugate-gradient iterations (not converged: a measurement, not a way to run) and
+uncapped, alternating, medians of --repeats; writes results/lubrication/cost_floor.csv.
+
 usage: scripts/lubrication_error_vs_cost.py [--grains build/app/grains] [--quick] [--implicit-only] [--log-terms]
-       taskset -c 0 scripts/lubrication_error_vs_cost.py --scaling [--repeats 3]"""
+       taskset -c 0 scripts/lubrication_error_vs_cost.py --scaling [--repeats 3]
+       taskset -c 1 scripts/lubrication_error_vs_cost.py --floor [--repeats 3]"""
 import argparse, copy, csv, json, os, statistics, subprocess, sys
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -130,12 +136,71 @@ def scaling(grains, work, repeats):
             w.writerow(r)
 
 
+def floor(bench, work, repeats):
+    """What the wet step costs with the squeeze solve capped at a few CG iterations, against the
+    dry step: the part of the wet/dry ratio that no solver with that many iterations removes."""
+    os.makedirs(work, exist_ok=True)
+    print('load average at start: %s' % (' '.join('%.2f' % x for x in os.getloadavg())))
+    scenes = {}
+    for kind in ('dry', 'wet'):
+        s = copy.deepcopy(BASE)
+        s['particles']['count'] = 2000
+        s['protocol'] = {"type": "fixed_volume", "phi": 0.58, "shear_rate": 0.01}
+        s['run'].update({"transient_strain": 0.05, "measure_strain": 0.1, "sample_every_strain": 0.01})
+        if kind == 'dry':
+            del s['lubrication']
+        else:
+            s['lubrication'] = lubrication_block('implicit', 1.0)
+        path = os.path.join(work, 'floor_%s.json' % kind)
+        with open(path, 'w') as f:
+            json.dump(s, f)
+        state = os.path.join(work, 'floor_%s.state' % kind)
+        subprocess.run([bench, 'prepare', path, state, '--strain', '1.0'], capture_output=True, check=True)
+        scenes[kind] = (path, state)
+    caps = [1, 2, 4, 0]  # 0: uncapped (the scene's tolerance)
+    runs = {('dry', 0): []}
+    runs.update({('wet', c): [] for c in caps})
+    its = {c: [] for c in caps}
+    for rep in range(repeats):
+        for kind, cap in [('dry', 0)] + [('wet', c) for c in caps]:
+            path, state = scenes[kind]
+            cmd = [bench, 'time', path, state, '--steps', '3000']
+            if cap:
+                cmd += ['--cg-iterations', str(cap)]
+            out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
+            d = json.loads(out.strip().splitlines()[-1])
+            runs[(kind, cap)].append(d['steps_per_second'])
+            if kind == 'wet':
+                its[cap].append(d['cg_iterations_per_solve'])
+    med = statistics.median
+    dry = med(runs[('dry', 0)])
+    print('\n| wet solve | CG it. per solve | wet steps/s | dry steps/s | wet / dry per step (median of per-repeat ratios) |')
+    print('|---|---|---|---|---|')
+    rows = []
+    for cap in caps:
+        ratios = [d / w for d, w in zip(runs[('dry', 0)], runs[('wet', cap)])]
+        row = {'cap': cap or 'none', 'iterations': med(its[cap]), 'wet': med(runs[('wet', cap)]), 'dry': dry,
+               'ratio': med(ratios)}
+        rows.append(row)
+        print('| %s | %.2f | %.0f | %.0f | %.2f |' % ('at most %d it.' % cap if cap else 'converged (tolerance 1e-2)',
+                                                     row['iterations'], row['wet'], dry, row['ratio']), flush=True)
+    print('load average at end: %s' % (' '.join('%.2f' % x for x in os.getloadavg())))
+    os.makedirs(os.path.join(ROOT, 'results', 'lubrication'), exist_ok=True)
+    with open(os.path.join(ROOT, 'results', 'lubrication', 'cost_floor.csv'), 'w', newline='') as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0].keys()))
+        w.writeheader()
+        for r in rows:
+            w.writerow(r)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument('--grains', default=os.path.join(ROOT, 'build', 'app', 'grains'))
     ap.add_argument('--work', default='/tmp/grains_lubrication_cost')
     ap.add_argument('--quick', action='store_true', help='shorter windows')
     ap.add_argument('--scaling', action='store_true', help='only the cost against the dry scene and against N')
+    ap.add_argument('--floor', action='store_true', help='only the wet step with the solve capped at 1, 2, 4 iterations')
+    ap.add_argument('--bench', default=os.path.join(ROOT, 'build', 'bench', 'grains_bench'))
     ap.add_argument('--repeats', type=int, default=3, help='--scaling: runs of each kind (medians)')
     ap.add_argument('--implicit-only', action='store_true',
                     help='rerun the implicit rows only, keep the explicit rows of the existing CSV')
@@ -144,6 +209,9 @@ def main():
     a = ap.parse_args()
     if a.scaling:
         scaling(a.grains, a.work, a.repeats)
+        return
+    if a.floor:
+        floor(a.bench, a.work, a.repeats)
         return
     csv_path = os.path.join(ROOT, 'results', 'lubrication', 'log_terms.csv' if a.log_terms else 'error_vs_cost.csv')
     kept = {}
