@@ -86,6 +86,17 @@ def run_steps_per_second(grains, d, scene):
         return json.load(f)
 
 
+def finish_cost_table(rows, name):
+    """The load at the end of a timing table, and its rows into results/lubrication/NAME."""
+    print('load average at end: %s' % (' '.join('%.2f' % x for x in os.getloadavg())))
+    os.makedirs(os.path.join(ROOT, 'results', 'lubrication'), exist_ok=True)
+    with open(os.path.join(ROOT, 'results', 'lubrication', name), 'w', newline='') as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0].keys()))
+        w.writeheader()
+        for r in rows:
+            w.writerow(r)
+
+
 def scaling(grains, work, repeats):
     """Cost of the implicit lubricated scene relative to the dry one at equal N, and its growth
     with N: steps/s of the stepping alone (preparation excluded) over a short window; dry, wet
@@ -127,13 +138,7 @@ def scaling(grains, work, repeats):
         print('| %d | %.0f | %.0f | %.2f | %.0f | %.1f | %.0f | %.2f | %.1f |' % (
             n, row['dry'], row['wet'], row['ratio'], row['ns'], row['it'], row['prev'], row['ratio_prev'],
             row['it_prev']), flush=True)
-    print('load average at end: %s' % (' '.join('%.2f' % x for x in os.getloadavg())))
-    os.makedirs(os.path.join(ROOT, 'results', 'lubrication'), exist_ok=True)
-    with open(os.path.join(ROOT, 'results', 'lubrication', 'cost_vs_dry.csv'), 'w', newline='') as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0].keys()))
-        w.writeheader()
-        for r in rows:
-            w.writerow(r)
+    finish_cost_table(rows, 'cost_vs_dry.csv')
 
 
 def floor(bench, work, repeats):
@@ -184,13 +189,7 @@ def floor(bench, work, repeats):
         rows.append(row)
         print('| %s | %.2f | %.0f | %.0f | %.2f |' % ('at most %d it.' % cap if cap else 'converged (tolerance 1e-2)',
                                                      row['iterations'], row['wet'], dry, row['ratio']), flush=True)
-    print('load average at end: %s' % (' '.join('%.2f' % x for x in os.getloadavg())))
-    os.makedirs(os.path.join(ROOT, 'results', 'lubrication'), exist_ok=True)
-    with open(os.path.join(ROOT, 'results', 'lubrication', 'cost_floor.csv'), 'w', newline='') as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0].keys()))
-        w.writeheader()
-        for r in rows:
-            w.writerow(r)
+    finish_cost_table(rows, 'cost_floor.csv')
 
 
 def main():
