@@ -3,7 +3,8 @@
 // negligible) down to h_min, with both the implicit and the explicit scheme; the implicit
 // one at the dry time step, with one solve per half kick or one per step, either
 // preconditioner. On a dense sheared state the implicit solve's tolerance bounds the error of
-// the lubrication stress it returns, and both preconditioners reach the same solution.
+// the lubrication stress it returns, and both preconditioners reach the same solution. The
+// lubrication stress of one pair has the sign of the squeeze: compressive when it closes.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -11,6 +12,7 @@
 #include <numbers>
 
 #include "lubrication/squeeze_lubrication.hpp"
+#include "observables/stress.hpp"
 #include "run/runner.hpp"
 #include "support/systems.hpp"
 
@@ -139,6 +141,49 @@ TEST(Lubrication, ExplicitSchemeBlowsUpAboveItsLimitImplicitDoesNot) {
       EXPECT_LT(w, 1e-6);
     else
       EXPECT_GT(w, 1.0);  // grew by |1 - 3*2|^50
+  }
+}
+
+TEST(Lubrication, StressIsCompressiveWhenAPairApproachesAndTensileWhenItSeparates) {
+  // Two spheres stacked along y, gap 0.02, moving apart or together at relative speed w: the
+  // squeeze force on each is kappa w / h along the line of centres, so the lubrication's
+  // Sigma_yy = |d| kappa w_approach / (h V), positive (compressive, as a contact's) when the gap
+  // closes and negative when it opens. Explicit scheme: exactly that. Implicit scheme (one solve
+  // over dt): the same sign, and the value of the solved relative velocity.
+  const double eta = 1.0, h0 = 0.02, w = 1e-3;
+  const double kappa = 6 * std::numbers::pi * eta * 0.25;
+  for (const double approach : {w, -w}) {
+    for (const auto scheme : {LubricationParams::Scheme::Explicit, LubricationParams::Scheme::Implicit}) {
+      LubricationParams lp;
+      lp.viscosity = eta;
+      lp.scheme = scheme;
+      SqueezeLubrication lub(lp);
+      ParticleState p;
+      LeesEdwardsBox box{40, 40, 40, 0, 0};
+      add_particle(p, 20, 10, 20, 1.0);
+      add_particle(p, 20, 12 + h0, 20, 1.0);
+      p.body[0].vy = 0.5 * approach;  // the lower sphere moves up when approach > 0
+      p.body[1].vy = -0.5 * approach;
+      NeighborList list;
+      list.skin = 0.3;
+      list.sort_particles = false;
+      list.build(p, box, 1);
+      LubricationStepStats stats;
+      double expected_w = approach;
+      if (scheme == LubricationParams::Scheme::Explicit) {
+        lub.add_forces(p, box, list, true, stats);
+      } else {
+        lub.implicit_update(p, box, list, 0.01, true, stats);
+        expected_w = p.body[0].vy - p.body[1].vy;  // the solved approach speed
+        EXPECT_GT(expected_w * approach, 0.0);
+        EXPECT_LT(std::fabs(expected_w), std::fabs(approach));  // damped, not reversed
+      }
+      const StressTensor s = pair_stress(stats.virial, box.volume());
+      const double expected = (2 + h0) * kappa * expected_w / (h0 * box.volume());
+      EXPECT_NEAR(s.yy() / expected, 1.0, 1e-9) << "approach " << approach;
+      EXPECT_GT(s.yy() * approach, 0.0) << "approach " << approach;
+      EXPECT_NEAR(s.xy(), 0.0, 1e-15);
+    }
   }
 }
 
