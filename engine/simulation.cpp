@@ -30,7 +30,7 @@ Simulation::Simulation(const Scene& scene)
                             ? LubricationParams::Preconditioner::SymmetricGaussSeidel
                             : LubricationParams::Preconditioner::BlockJacobi;
     lp.tolerance = scene.lubrication->tolerance;
-    lp.max_iterations = scene.lubrication->max_iterations;
+    if (scene.lubrication->max_iterations > 0) lp.max_iterations = scene.lubrication->max_iterations;
     lp.stokes_drag = scene.lubrication->stokes_drag;
     lp.log_terms = scene.lubrication->log_terms;
     lubrication_ = std::make_unique<SqueezeLubrication>(lp);

@@ -64,7 +64,8 @@ struct Scene {
     double tolerance = 1e-2;
     // Not a scene field: a cap on the squeeze solve's CG iterations for measurements of the
     // solver's cost floor (grains_bench time --cg-iterations); capped solves are not converged.
-    int max_iterations = 500;
+    // 0: the solver's own limit.
+    int max_iterations = 0;
     bool stokes_drag = false;
     bool log_terms = false;  // the log-order normal, tangential and rotational terms
   };
