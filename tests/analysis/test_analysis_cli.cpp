@@ -32,6 +32,14 @@ nlohmann::json quantity(double mean, double stderr_) {
   return {{"mean", mean}, {"stderr", stderr_}, {"effective_samples", 50.0}, {"correlation_strain", 0.05}, {"converged", true}};
 }
 
+// Registers the campaign given as JSON with the store; its jobs.
+std::vector<Job> register_jobs(Store& store, const nlohmann::json& campaign) {
+  const CampaignSpec spec = parse_campaign(campaign);
+  std::vector<Job> jobs = expand(spec);
+  store.register_campaign(spec, jobs);
+  return jobs;
+}
+
 // Stores a finished job with the given results and a time series of sigma_xy.
 void finish(Store& store, const Job& job, double sigma_xy, double sigma_yy, double phi, double rate,
             const std::vector<double>& series, double viscosity = 0) {
@@ -81,9 +89,7 @@ std::string synthetic_store(const ScratchDir& dir) {
                               {"axes", {{{"path", "protocol.sigma_yy"}, {"values", {1e-3, 2e-3, 4e-3}}},
                                         {{"path", "protocol.shear_rate"}, {"values", {1e-4, 3.16e-4, 1e-3, 3.16e-3, 1e-2}}}}},
                               {"seeds", 2}};
-  const CampaignSpec a = parse_campaign(fns);
-  const std::vector<Job> ja = expand(a);
-  store.register_campaign(a, ja);
+  const std::vector<Job> ja = register_jobs(store, fns);
   for (const Job& j : ja) {
     const double s = j.scene["protocol"]["sigma_yy"].get<double>(), g = j.scene["protocol"]["shear_rate"].get<double>();
     const double wobble = j.seed == 1 ? 1.0005 : 0.9995;
@@ -95,9 +101,7 @@ std::string synthetic_store(const ScratchDir& dir) {
                              {"axes", {{{"zip", {{{"path", "protocol.phi"}, {"values", {0.6, 0.6, 0.592, 0.5925}}},
                                                  {{"path", "protocol.shear_rate"}, {"values", {1.5e-3, 2.2e-3, 1e-4, 1e-4}}}}}}}},
                              {"seeds", 1}};
-  const CampaignSpec b = parse_campaign(fv);
-  const std::vector<Job> jb = expand(b);
-  store.register_campaign(b, jb);
+  const std::vector<Job> jb = register_jobs(store, fv);
   for (const Job& j : jb) {
     const double phi = j.scene["protocol"]["phi"].get<double>(), g = j.scene["protocol"]["shear_rate"].get<double>();
     if (phi == 0.6) {
@@ -128,9 +132,7 @@ std::string synthetic_wet_store(const ScratchDir& dir) {
                               {"axes", {{{"path", "protocol.sigma_yy"}, {"values", {1e-2, 2e-2}}},
                                         {{"path", "protocol.shear_rate"}, {"values", {1e-4, 3e-4, 1e-3, 3e-3, 1e-2, 3e-2}}}}},
                               {"seeds", 1}};
-  const CampaignSpec a = parse_campaign(wet);
-  const std::vector<Job> ja = expand(a);
-  store.register_campaign(a, ja);
+  const std::vector<Job> ja = register_jobs(store, wet);
   for (const Job& j : ja) {
     const double s = j.scene["protocol"]["sigma_yy"].get<double>(), g = j.scene["protocol"]["shear_rate"].get<double>();
     const double J = kEta * g / s;
