@@ -10,6 +10,11 @@
 //       (default: every 0.01 strain, as a run samples). One JSON line per repeat.
 //       --cg-iterations M (wet scenes): at most M conjugate-gradient iterations per squeeze solve,
 //       converged or not — a measurement of the solver's cost floor, not a way to run (M >= 1).
+//   grains_bench collision SCENE [--dt DT] [--vn V] [--vt W]
+//       one binary collision per radius pair of the scene (small-small, small-large, large-large)
+//       at impact speed V (default 0.01) and tangential slip W (default V/5), at the scene's dt
+//       or DT: the measured e_n, e_t and contact steps, one JSON line per pair (the time-step
+//       study's two-sphere part, scripts/timestep_study.py).
 //   grains_bench breakdown SCENE STATE [--steps N] [--threads T]
 //       the cost of each part of a step measured alone on the loaded state: pair forces (with
 //       the stress, with the second half kick), neighbour build (and how often the run
@@ -18,6 +23,7 @@
 // GRAINS_SIMD=scalar|avx512 in the environment picks the pair loop and integrator (core/simd.hpp).
 #include <sys/resource.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -30,6 +36,7 @@
 #include "core/error.hpp"
 #include "integrate/velocity_verlet.hpp"
 #include "io/checkpoint.hpp"
+#include "observables/binary_collision.hpp"
 #include "scene/scene.hpp"
 #include "simulation.hpp"
 
@@ -55,15 +62,18 @@ struct Args {
   int threads = 1, repeats = 1;
   long sample_every = 0;
   int cg_iterations = 0;  // > 0: cap on the squeeze solve's CG iterations
+  double dt = 0, vn = 0.01, vt = -1;  // collision
 };
 
 Args parse(int argc, char** argv) {
-  if (argc < 4) throw InputError("usage: grains_bench prepare|time|breakdown SCENE STATE [options]");
+  if (argc < 3 || (argc < 4 && std::string(argv[1]) != "collision"))
+    throw InputError("usage: grains_bench prepare|time|breakdown SCENE STATE [options], grains_bench collision SCENE [options]");
   Args a;
   a.command = argv[1];
   a.scene = argv[2];
-  a.state = argv[3];
-  for (int k = 4; k < argc; ++k) {
+  const int first = a.command == "collision" ? 3 : 4;
+  if (first == 4) a.state = argv[3];
+  for (int k = first; k < argc; ++k) {
     const std::string o = argv[k];
     if (k + 1 >= argc) throw InputError("option " + o + " needs a value");
     const char* v = argv[++k];
@@ -72,6 +82,9 @@ Args parse(int argc, char** argv) {
     else if (o == "--threads") a.threads = std::atoi(v);
     else if (o == "--repeats") a.repeats = std::atoi(v);
     else if (o == "--sample-every") a.sample_every = std::atol(v);
+    else if (o == "--dt") a.dt = std::atof(v);
+    else if (o == "--vn") a.vn = std::atof(v);
+    else if (o == "--vt") a.vt = std::atof(v);
     else if (o == "--cg-iterations") {
       a.cg_iterations = std::atoi(v);
       if (a.cg_iterations < 1) throw InputError("--cg-iterations: got " + std::string(v) + "; allowed: an integer >= 1");
@@ -226,6 +239,23 @@ int breakdown(const Args& a, const Scene& s) {
 
 }  // namespace
 
+int collision(const Args& a, Scene s) {
+  if (a.dt > 0) s.run.dt = a.dt;
+  if (!(a.vn > 0)) throw InputError("--vn: got " + std::to_string(a.vn) + "; allowed: > 0");
+  const double vt = a.vt >= 0 ? a.vt : 0.2 * a.vn;
+  const TimeStepLimits lim = contact_time_step_limits(s);
+  std::vector<double> radii = s.particles.radii;
+  std::sort(radii.begin(), radii.end());
+  for (std::size_t i = 0; i < radii.size(); ++i)
+    for (std::size_t j = i; j < radii.size(); ++j) {
+      const CollisionResult r = binary_collision(s, radii[i], radii[j], a.vn, vt);
+      std::printf("{\"dt\": %.6g, \"contact_time_over_dt\": %.3f, \"ri\": %g, \"rj\": %g, \"vn\": %g, \"vt\": %g, "
+                  "\"e_n\": %.6f, \"e_t\": %.6f, \"contact_steps\": %ld}\n",
+                  s.run.dt, lim.contact_time / s.run.dt, radii[i], radii[j], a.vn, vt, r.e_n, r.e_t, r.contact_steps);
+    }
+  return 0;
+}
+
 int main(int argc, char** argv) {
   try {
     const Args a = parse(argc, argv);
@@ -237,7 +267,8 @@ int main(int argc, char** argv) {
     if (a.command == "prepare") return prepare(a, s);
     if (a.command == "time") return time_steps(a, s);
     if (a.command == "breakdown") return breakdown(a, s);
-    throw InputError("unknown command " + a.command + " (prepare, time, breakdown)");
+    if (a.command == "collision") return collision(a, s);
+    throw InputError("unknown command " + a.command + " (prepare, time, breakdown, collision)");
   } catch (const std::exception& e) {
     std::cerr << "grains_bench: " << e.what() << "\n";
     return 2;

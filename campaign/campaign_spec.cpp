@@ -249,6 +249,9 @@ void normalize_scene(nlohmann::json& scene) {
   // default and an explicit one are the same scene.
   scene_validator.normalize(scene);
   scene_validator.normalize(scene);
+  // The engine's own defaults (controller gains, the chosen time step), so that a job's
+  // identity says which dt it runs at even when the campaign file gives none.
+  complete_scene_defaults(scene);
 }
 
 nlohmann::json runnable_scene(const nlohmann::json& identity, int threads) {

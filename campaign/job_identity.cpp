@@ -67,12 +67,20 @@ std::string sha256_hex(const std::string& bytes) {
   return out;
 }
 
+namespace {
+nlohmann::json hashed_scene(const nlohmann::json& normalized_scene) {
+  nlohmann::json s = identity_scene(normalized_scene);
+  for (const char* f : kUnhashedFields) erase_path(s, f);
+  return s;
+}
+}  // namespace
+
 std::string job_id(const nlohmann::json& normalized_scene) {
-  return sha256_hex(canonical_dump(identity_scene(normalized_scene))).substr(0, kIdLength);
+  return sha256_hex(canonical_dump(hashed_scene(normalized_scene))).substr(0, kIdLength);
 }
 
 std::string state_point_id(const nlohmann::json& normalized_scene) {
-  nlohmann::json s = identity_scene(normalized_scene);
+  nlohmann::json s = hashed_scene(normalized_scene);
   erase_path(s, "particles.seed");
   return sha256_hex(canonical_dump(s)).substr(0, kIdLength);
 }

@@ -13,6 +13,9 @@ namespace grains::campaign {
 
 // Scene paths that are not part of a job's identity.
 inline constexpr const char* kResourceFields[] = {"threads", "run.progress_every_seconds"};
+// Kept in a job's scene but not hashed: how the engine chose run.dt (run.dt itself is hashed:
+// a chosen dt and an equal given one are the same job).
+inline constexpr const char* kUnhashedFields[] = {"run.dt_rule"};
 
 // The scene as hashed: resource fields removed, -0.0 written as 0.0.
 nlohmann::json identity_scene(const nlohmann::json& normalized_scene);

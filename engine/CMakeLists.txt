@@ -13,6 +13,7 @@ add_library(grains_engine
   observables/contact_number.cpp
   observables/energy_audit.cpp
   observables/profiles.cpp
+  observables/binary_collision.cpp
   protocols/protocol.cpp
   protocols/fixed_normal_stress.cpp
   protocols/fixed_shear_stress.cpp

@@ -172,7 +172,8 @@ void Simulation::lubricate(double h, bool with_stress, double kicked) {
 
 void Simulation::step(bool with_stress, bool observed) {
   const double dt = scene_.run.dt;
-  const bool protocol_stress = protocol_->needs_stress_every_step();
+  const bool protocol_stress = protocol_->needs_stress_this_step();
+  const bool protocol_acts = protocol_->changes_state_this_step();
   const bool stress = with_stress || protocol_stress || audit_;
   // Velocity Verlet. Wet scenes with the implicit scheme put the lubrication on the velocities
   // by backward Euler, (M + h R) v' = M v + h b, right before the drift, so the drift moves with
@@ -220,7 +221,7 @@ void Simulation::step(bool with_stress, bool observed) {
   // in the same pass, right after (the same operations as in its own pass: the same bits), and
   // the next step only drifts.
   const bool kick_ahead = !observed && !stress && !audit_ && !particle_stress_requested_ &&
-                          !protocol_->changes_state();
+                          !protocol_acts;
   if (!compute_forces(stress, writeout_kick ? 0.5 * dt : 0.0, kick_ahead))
     kick(particles_, 0.5 * dt, threads_, default_simd_path(), contact_forces_.thread_rows(particles_.size(), threads_));
   if (implicit && !once) lubricate(0.5 * dt, stress, 0.5 * dt);

@@ -53,7 +53,7 @@ CASES = [  # (label, protocol, viscosity, schemes)
      IMPLICIT + [("explicit", 2e-4), ("explicit", 1e-4)]),
     ("phi 0.55 eta 10", {"type": "fixed_volume", "phi": 0.55, "shear_rate": 0.01}, 10.0,
      IMPLICIT + [("explicit", 2e-5)]),
-    ("Syy 0.05 eta 1", {"type": "fixed_normal_stress", "sigma_yy": 0.05, "shear_rate": 0.01, "gain": 0.5,
+    ("Syy 0.05 eta 1", {"type": "fixed_normal_stress", "sigma_yy": 0.05, "shear_rate": 0.01, "controller": "paper", "gain": 0.5,
                         "startup_gain": 0.5, "start_phi": 0.55}, 1.0,
      IMPLICIT[:7] + [("explicit", 2e-4)]),
 ]

@@ -82,15 +82,18 @@ TEST(Checkpoint, InterruptedRunResumesToTheSameSummary) {
   s.run.measure_strain = 0.3;
   s.json = {{"test", "interrupted"}};  // identifies the scene in the checkpoint header
   const nlohmann::json straight = Runner(s, RunOptions{"", 1, false, 0, ""}).run();
+  // Interrupted at 40% of the run (inside the start-up or the transient), then 30% later.
+  const long steps = straight["steps"].get<long>();
+  ASSERT_GT(steps, 3000);
   {
     Runner r(s, RunOptions{dir, 1, false, 0, ""});
-    r.stop_after_steps(12345);
+    r.stop_after_steps(steps * 4 / 10 + 1);
     EXPECT_THROW(r.run(), Interrupted);
   }
   ASSERT_TRUE(std::filesystem::exists(Runner::checkpoint_path(dir)));
   {  // a second interruption, from the resumed run
     Runner r(s, RunOptions{dir, 1, false, 0, ""});
-    r.stop_after_steps(9000);
+    r.stop_after_steps(steps * 3 / 10);
     EXPECT_THROW(r.resume(), Interrupted);
   }
   Runner r(s, RunOptions{dir, 1, false, 0, ""});

@@ -7,6 +7,7 @@
 #include <numbers>
 
 #include "contact/hookean_contact.hpp"
+#include "observables/binary_collision.hpp"
 #include "simulation.hpp"
 #include "support/systems.hpp"
 
@@ -15,66 +16,11 @@ using namespace grains::testing;
 
 namespace {
 
-struct CollisionResult {
-  double e_n, e_t;
-  long contact_steps;
-};
-
 // Two spheres approaching along x at relative normal speed vn0 with relative tangential
 // (y) speed vt0, run to separation; restitution from the line of centres at separation.
 CollisionResult collide(double ri, double rj, double vn0, double vt0, double friction, double dt,
                         double restitution = 0.5) {
-  Scene s = basic_scene(friction, restitution, dt);
-  Simulation sim(s);
-  ParticleState& p = sim.particles();
-  sim.box() = LeesEdwardsBox{60, 60, 60, 0, 0};
-  add_particle(p, 20.0, 30.0, 30.0, ri);
-  add_particle(p, 20.0 + ri + rj + 0.001, 30.0, 30.0, rj);
-  // Centre-of-mass frame is irrelevant; give each half the relative velocity.
-  p.body[0].vx = 0.5 * vn0;
-  p.body[1].vx = -0.5 * vn0;
-  p.body[0].vy = 0.5 * vt0;
-  p.body[1].vy = -0.5 * vt0;
-  sim.start_from_state();
-  auto find = [&](int id) -> const Body& {
-    for (std::size_t k = 0; k < p.size(); ++k)
-      if (p.id[k] == id) return p.body[k];
-    return p.body[0];
-  };
-  // Contact-point relative tangential velocity of i w.r.t. j in the plane, and normal speed.
-  auto measure = [&](double& vn, double& vtc) {
-    const Body& a = find(0);
-    const Body& b = find(1);
-    const Vec3 d{b.x - a.x, b.y - a.y, b.z - a.z};
-    const Vec3 n = d * (1.0 / norm(d));                  // from i to j
-    const Vec3 v{b.vx - a.vx, b.vy - a.vy, b.vz - a.vz};  // v_j - v_i
-    vn = dot(v, n);
-    const Vec3 t{-n.y, n.x, 0};
-    // contact point on i: x_i + r_i n; on j: x_j - r_j n
-    const Vec3 ui = a.velocity() + cross(a.spin(), ri * n);
-    const Vec3 uj = b.velocity() + cross(b.spin(), -rj * n);
-    vtc = dot(uj - ui, t);
-  };
-  double vn_before, vt_before;
-  measure(vn_before, vt_before);
-  long steps = 0, contact_steps = 0;
-  bool touched = false;
-  while (steps < 200000) {
-    sim.step(false);
-    ++steps;
-    const Body& a = find(0);
-    const Body& b = find(1);
-    const double gap = std::sqrt((a.x - b.x) * (a.x - b.x) + (a.y - b.y) * (a.y - b.y)) - ri - rj;
-    if (gap < 0) {
-      touched = true;
-      ++contact_steps;
-    } else if (touched) {
-      break;
-    }
-  }
-  double vn_after, vt_after;
-  measure(vn_after, vt_after);
-  return {-vn_after / vn_before, vt_before != 0 ? -vt_after / vt_before : 0.0, contact_steps};
+  return binary_collision(basic_scene(friction, restitution, dt), ri, rj, vn0, vt0);
 }
 
 }  // namespace

@@ -389,7 +389,8 @@ TEST(LubricationKernels, WholeWetRunsAreTheSameOnBothPaths) {
                                             "seed": 3},
                               "contact": {"stiffness": 1.0, "friction": 0.5, "restitution": 0.5},
                               "protocol": {"type": "fixed_normal_stress", "sigma_yy": 1e-2, "shear_rate": 1e-2,
-                                           "gain": 0.5, "start_phi": 0.56},
+                                           "controller": "paper", "gain": 0.5,
+                                           "start_phi": 0.56},
                               "lubrication": {"viscosity": 1.0},
                               "run": {"dt": 0.01, "transient_strain": 0.03, "measure_strain": 0.05,
                                       "sample_every_strain": 0.005}})";

@@ -225,13 +225,22 @@ TEST(PairLoopPaths, WholeRunsAreTheSameOnBothPaths) {
                                             "seed": 3},
                               "contact": {"stiffness": 1.0, "friction": 0.5, "restitution": 0.5},
                               "protocol": {"type": "fixed_normal_stress", "sigma_yy": 1e-3, "shear_rate": 1e-2,
-                                           "gain": 2.0},
+                                           "controller": "paper", "gain": 2.0},
                               "run": {"dt": 0.01, "transient_strain": 0.05, "measure_strain": 0.1,
                                       "sample_every_strain": 0.01}})";
-  auto run = [&](const std::string& simd) { return timeseries_with_simd_path(dir, json, simd); };
-  const std::string scalar = run("scalar"), vector = run("avx512");
+  auto run = [&](const std::string& scene, const std::string& simd) {
+    return timeseries_with_simd_path(dir + (scene == json ? "/paper" : "/relative"), scene, simd);
+  };
+  const std::string scalar = run(json, "scalar"), vector = run(json, "avx512");
   EXPECT_GT(std::count(scalar.begin(), scalar.end(), '\n'), 10);
   EXPECT_EQ(scalar, vector);
+  // The default (relative) controller, acting every few steps and kicking ahead in between.
+  std::string relative = json;
+  relative.replace(relative.find(R"("controller": "paper", "gain": 2.0)"), 34, R"("control_every_steps": 7)");
+  const std::string scalar_r = run(relative, "scalar"), vector_r = run(relative, "avx512");
+  EXPECT_GT(std::count(scalar_r.begin(), scalar_r.end(), '\n'), 10);
+  EXPECT_EQ(scalar_r, vector_r);
+  EXPECT_NE(scalar_r, scalar);
 }
 
 TEST(PairLoopPaths, OverlapDiagnosisIsTheSameOnBothPaths) {
@@ -422,6 +431,21 @@ void check_kick_ahead_is_bit_for_bit(const Scene& s) {
 TEST(Integration, KickAheadGivesTheSameTrajectoryBitForBit) {
   // Dry fixed-volume steps.
   check_kick_ahead_is_bit_for_bit(packed_scene(300, 0.6, 1e-2, 9));
+}
+
+TEST(Integration, KickAheadGivesTheSameTrajectoryBitForBitBetweenControllerActions) {
+  // Fixed normal stress with the relative controller: it acts every 10th step here (1e-3 strain);
+  // the steps between take the stress-free, kick-ahead path, the acting ones the full one.
+  const Scene s = normal_stress_scene(300, 1e-3, 1e-2, 0.58, 9);
+  ASSERT_EQ(s.protocol.controller, "relative");
+  check_kick_ahead_is_bit_for_bit(s);
+  Simulation sim(s);
+  sim.prepare();
+  const double ly0 = sim.box().ly;
+  for (int k = 0; k < 9; ++k) sim.step(false, false);
+  EXPECT_EQ(sim.box().ly, ly0);  // no action yet
+  sim.step(false, false);
+  EXPECT_NE(sim.box().ly, ly0);  // the 10th step acted
 }
 
 TEST(Integration, KickAheadGivesTheSameTrajectoryBitForBitForAWetScene) {

@@ -171,3 +171,43 @@ TEST(SceneValidation, TheSceneAsRunReloadsToItself) {
   EXPECT_EQ(once.json.dump(), twice.json.dump());
   EXPECT_TRUE(once.json["run"]["progress_every_seconds"].is_number_float());
 }
+
+TEST(SceneValidation, AbsentTimeStepIsChosenFromTheContactTimeAndSaysSo) {
+  nlohmann::json doc = good();
+  doc["run"].erase("dt");
+  const Scene s = load_scene(doc);
+  const TimeStepLimits lim = contact_time_step_limits(s);
+  EXPECT_TRUE(s.run.dt_chosen);
+  EXPECT_NEAR(s.run.dt, lim.contact_time / kStepsPerContact, 1e-4 * s.run.dt);
+  EXPECT_LE(s.run.dt, lim.recommended);  // rounded down, never above the accurate range
+  EXPECT_EQ(s.json["run"]["dt"].get<double>(), s.run.dt);
+  EXPECT_NE(s.json["run"]["dt_rule"].get<std::string>().find("contact_time/50"), std::string::npos);
+  EXPECT_TRUE(scene_warnings(s).empty());
+  // The contact time scales as sqrt(m/k): a stiffer contact gets a proportionally smaller step.
+  doc["contact"]["stiffness"] = 100.0;
+  const Scene stiff = load_scene(doc);
+  EXPECT_NEAR(stiff.run.dt / s.run.dt, 0.1, 1e-3);
+  // The scene as run loads back to itself, with its dt now given (and still marked chosen).
+  const Scene again = load_scene(s.json);
+  EXPECT_EQ(again.json.dump(), s.json.dump());
+  EXPECT_TRUE(again.run.dt_chosen);
+  // Wet, implicit: the lubrication scheme's own accurate limit, t_c / 116 (docs/stability.md).
+  doc = good();
+  doc["run"].erase("dt");
+  doc["lubrication"] = {{"viscosity", 1.0}};
+  const Scene wet = load_scene(doc);
+  EXPECT_NEAR(wet.run.dt, lim.contact_time / 116.0, 1e-3 * wet.run.dt);
+  EXPECT_NE(wet.json["run"]["dt_rule"].get<std::string>().find("implicit lubrication"), std::string::npos);
+  // Wet, explicit: a quarter of the one-pair stability limit, which then runs without refusal.
+  doc["lubrication"]["scheme"] = "explicit";
+  const Scene wet_explicit = load_scene(doc);
+  EXPECT_NEAR(wet_explicit.run.dt, 0.25 * explicit_lubrication_time_step_limit(wet_explicit), 1e-3 * wet_explicit.run.dt);
+  // A given dt beyond the accurate range runs, with a warning naming the field and the range.
+  doc = good();
+  doc["run"]["dt"] = 0.2;
+  const Scene coarse = load_scene(doc);
+  EXPECT_FALSE(coarse.run.dt_chosen);
+  ASSERT_EQ(scene_warnings(coarse).size(), 1u);
+  EXPECT_NE(scene_warnings(coarse)[0].find("scene.run.dt"), std::string::npos);
+  EXPECT_NE(scene_warnings(coarse)[0].find("accurate range"), std::string::npos);
+}

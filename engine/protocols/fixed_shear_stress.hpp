@@ -21,7 +21,7 @@ class FixedShearStress final : public Protocol {
   };
   explicit FixedShearStress(const Params& p) : p_(p) {}
   std::string name() const override { return "fixed_shear_stress"; }
-  bool needs_stress_every_step() const override { return true; }
+  bool needs_stress_this_step() const override { return true; }
   void start(LeesEdwardsBox& box) override { box.shear_rate = p_.initial_shear_rate; }
   void update(ParticleState& p, LeesEdwardsBox& box, const StressTensor* stress, double dt) override;
   bool arrested() const override { return arrested_; }

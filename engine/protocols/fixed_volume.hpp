@@ -9,7 +9,7 @@ class FixedVolume final : public Protocol {
   explicit FixedVolume(double shear_rate) : shear_rate_(shear_rate) {}
   std::string name() const override { return "fixed_volume"; }
   void start(LeesEdwardsBox& box) override { box.shear_rate = shear_rate_; }
-  bool changes_state() const override { return false; }
+  bool changes_state_this_step() const override { return false; }
   nlohmann::json state() const override { return nlohmann::json::object(); }
 
  private:

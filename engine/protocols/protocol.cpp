@@ -15,10 +15,24 @@ std::unique_ptr<Protocol> make_protocol(const Scene& scene) {
       FixedNormalStress::Params q;
       q.sigma_yy = p.sigma_yy;
       q.shear_rate = p.shear_rate;
-      q.gain = p.gain;
-      q.startup_gain = p.startup_gain;
       q.startup_tolerance = p.startup_tolerance;
       q.startup_max_strain = p.startup_max_strain;
+      if (p.controller == "paper") {
+        q.law = FixedNormalStress::Law::Paper;
+        q.gain = p.gain;
+        q.startup_gain = p.startup_gain;
+        q.control_every = 1;
+        q.max_relative_volume_step = 1e-4;
+      } else {
+        q.law = FixedNormalStress::Law::Relative;
+        q.gain_per_strain = p.gain_per_strain;
+        q.startup_gain_per_strain = p.startup_gain_per_strain;
+        q.control_every = p.control_every_steps > 0
+                              ? p.control_every_steps
+                              : FixedNormalStress::default_control_every(
+                                    scene.run.dt, contact_time_step_limits(scene).contact_time, p.shear_rate);
+        q.max_relative_volume_step = 2e-3;
+      }
       return std::make_unique<FixedNormalStress>(q);
     }
     case ProtocolType::FixedShearStress: {

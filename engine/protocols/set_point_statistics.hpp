@@ -21,6 +21,7 @@ class SetPointStatistics {
     sum_ += relative_deviation;
     sum2_ += relative_deviation * relative_deviation;
   }
+  bool measuring() const { return measuring_; }
   // Adds mean_relative_deviation, rms_relative_deviation and controlled_steps to r.
   void report(nlohmann::json& r) const {
     const double n = static_cast<double>(std::max<long>(1, steps_));

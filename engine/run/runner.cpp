@@ -241,6 +241,15 @@ nlohmann::json Runner::summary() const {
       out["lubrication"]["tangential_solver_iterations_mean"] = sim_.mean_tangential_lubrication_iterations();
   }
   out["outcome"] = outcome_name(outcome_);
+  {
+    const TimeStepLimits lim = contact_time_step_limits(scene_);
+    out["time_step"] = {{"dt", scene_.run.dt},
+                        {"source", scene_.run.dt_chosen ? "chosen" : "given"},
+                        {"contact_time", lim.contact_time},
+                        {"contact_time_over_dt", lim.contact_time / scene_.run.dt},
+                        {"accurate_up_to", lim.recommended}};
+    if (scene_.run.dt_chosen && scene_.json["run"].contains("dt_rule")) out["time_step"]["rule"] = scene_.json["run"]["dt_rule"];
+  }
   out["warnings"] = scene_warnings(scene_);
   double max_overlap = 0;
   for (const Sample& x : samples_) max_overlap = std::max(max_overlap, x.max_overlap_ratio);

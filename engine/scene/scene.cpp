@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iomanip>
 #include <numbers>
 #include <numeric>
 #include <sstream>
@@ -42,25 +43,37 @@ std::array<double, 3> Scene::box_lengths() const {
   return {unit * aspect[0], unit * aspect[1], unit * aspect[2]};
 }
 
-TimeStepLimits contact_time_step_limits(const Scene& s) {
+TimeStepLimits contact_time_step_limits(double r, double density, double k, double restitution, double kt_ratio) {
   // Stiffest pair: the two lightest particles. Normal and tangential modes share the
   // frequency when k_t/k = 2/7 = m_t/m_eff; otherwise take the faster one.
-  const double r = s.min_radius();
-  const double m = s.particles.density * 4.0 / 3.0 * std::numbers::pi * r * r * r;
+  const double m = density * 4.0 / 3.0 * std::numbers::pi * r * r * r;
   const double meff = 0.5 * m;
-  const double k = s.contact.stiffness;
   const double wn = std::sqrt(k / meff);
-  const double wt = std::sqrt(s.contact.tangential_stiffness_ratio * k / (2.0 / 7.0 * meff));
+  const double wt = std::sqrt(kt_ratio * k / (2.0 / 7.0 * meff));
   const double w = std::max(wn, wt);
-  const double zeta = HookeanContact::damping_for_restitution(s.contact.restitution) / 2.0;
+  const double zeta = HookeanContact::damping_for_restitution(restitution) / 2.0;
   const double wd = w * std::sqrt(std::max(1e-12, 1.0 - zeta * zeta));
   TimeStepLimits l;
   l.contact_time = std::numbers::pi / wd;
   // Leapfrog on a damped oscillator is stable for dt < 2/w (sqrt(1+zeta^2) - zeta).
   l.critical = 2.0 / w * (std::sqrt(1.0 + zeta * zeta) - zeta);
-  l.recommended = l.contact_time / 50.0;
+  l.recommended = l.contact_time / kStepsPerContact;
   return l;
 }
+
+TimeStepLimits contact_time_step_limits(const Scene& s) {
+  return contact_time_step_limits(s.min_radius(), s.particles.density, s.contact.stiffness, s.contact.restitution,
+                                  s.contact.tangential_stiffness_ratio);
+}
+
+namespace {
+// The implicit lubrication scheme agrees with the explicit reference within the error bars up
+// to dt = 0.04 tau_I = t_c / 116 (k = 1) and is biased low at twice that (docs/stability.md §2).
+constexpr double kImplicitLubricationStepsPerContact = 116.0;
+// Explicit lubrication: a quarter of the one-pair stability limit (a particle squeezed by
+// several neighbours is unstable sooner; the same margin as the warning).
+constexpr double kExplicitLubricationMargin = 0.25;
+}  // namespace
 
 double explicit_lubrication_time_step_limit(const Scene& s) {
   if (!s.lubrication) return INFINITY;
@@ -78,13 +91,46 @@ double explicit_lubrication_time_step_limit(const Scene& s) {
   return 2.0 * (0.5 * m) * s.lubrication->h_min / kappa;
 }
 
+namespace {
+double chosen_time_step(const Scene& s) {
+  const TimeStepLimits lim = contact_time_step_limits(s);
+  double dt = lim.recommended;
+  if (s.lubrication) {
+    if (s.lubrication->scheme == "implicit")
+      dt = std::min(dt, lim.contact_time / kImplicitLubricationStepsPerContact);
+    else
+      dt = std::min(dt, kExplicitLubricationMargin * explicit_lubrication_time_step_limit(s));
+  }
+  // Rounded down to 4 significant digits, as the decimal a reader sees (0.09311 for k = 1).
+  const double p = std::pow(10.0, std::floor(std::log10(dt)) - 3);
+  std::ostringstream o;
+  o << std::setprecision(4) << std::floor(dt / p * (1 + 1e-12)) * p;
+  return std::stod(o.str());
+}
+
+std::string time_step_rule(const Scene& s) {
+  const TimeStepLimits lim = contact_time_step_limits(s);
+  std::ostringstream o;
+  o << "contact_time/" << kStepsPerContact;
+  if (s.lubrication) {
+    if (s.lubrication->scheme == "implicit")
+      o << ", at most contact_time/" << kImplicitLubricationStepsPerContact << " (implicit lubrication)";
+    else
+      o << ", at most " << kExplicitLubricationMargin << " x the explicit lubrication limit";
+  }
+  o << "; contact_time " << lim.contact_time << ", contact_time/dt " << lim.contact_time / s.run.dt;
+  return o.str();
+}
+}  // namespace
+
 std::vector<std::string> scene_warnings(const Scene& s) {
   std::vector<std::string> w;
   const TimeStepLimits lim = contact_time_step_limits(s);
   std::ostringstream o;
-  if (s.run.dt > lim.recommended) {
-    o << "scene.run.dt: " << s.run.dt << " is above the recommended " << lim.recommended
-      << " (contact time " << lim.contact_time << " / 50) for the stiffest contact; results may depend on dt";
+  if (s.run.dt > lim.recommended * (1 + 1e-9)) {
+    o << "scene.run.dt: " << s.run.dt << " is above the accurate range dt <= " << lim.recommended
+      << " (contact time " << lim.contact_time << " / " << kStepsPerContact
+      << ", from the time-step study in docs/timestep.md) for the stiffest contact; results may depend on dt";
     w.push_back(o.str());
     o.str("");
   }
@@ -126,6 +172,10 @@ Scene load_scene(const nlohmann::json& input) {
   static const SchemaValidator validator("scene.schema.json");
   if (!input.is_object()) throw InputError("invalid scene: the top level must be a JSON object");
   nlohmann::json doc = input;
+  // Twice: the first pass fills defaults as the schema writes them ("default": 10 at a number
+  // field stays an integer), the second converts those to their type as well, so an omitted
+  // default and an explicit one are the same scene.
+  validator.normalize(doc);
   validator.normalize(doc);
   validator.validate(doc, "scene");
 
@@ -165,8 +215,34 @@ Scene load_scene(const nlohmann::json& input) {
     s.protocol.phi = jpr["start_phi"].get<double>();
     s.protocol.shear_rate = jpr["shear_rate"].get<double>();
     s.protocol.sigma_yy = jpr["sigma_yy"].get<double>();
-    s.protocol.gain = jpr["gain"].get<double>();
-    s.protocol.startup_gain = jpr["startup_gain"].get<double>();
+    // Each controller has its own gains; the other's are an error, not silently ignored.
+    auto& jw = doc["protocol"];
+    s.protocol.controller = jpr["controller"].get<std::string>();
+    const bool paper = s.protocol.controller == "paper";
+    for (const char* f : paper ? std::vector<const char*>{"gain_per_strain", "startup_gain_per_strain"}
+                               : std::vector<const char*>{"gain", "startup_gain"})
+      check(!jpr.contains(f), std::string("scene.protocol.") + f,
+            std::string("belongs to the ") + (paper ? "\"relative\"" : "\"paper\"") + " controller, but controller is \"" +
+                s.protocol.controller + "\"; allowed: " +
+                (paper ? "gain and startup_gain (a^3/tau_I)"
+                       : "gain_per_strain and startup_gain_per_strain, or controller \"paper\" for the paper's alpha"));
+    if (paper) {
+      if (!jw.contains("gain")) jw["gain"] = 0.1;
+      if (!jw.contains("startup_gain")) jw["startup_gain"] = 10.0;
+      s.protocol.gain = jw["gain"].get<double>();
+      s.protocol.startup_gain = jw["startup_gain"].get<double>();
+    } else {
+      if (!jw.contains("gain_per_strain")) jw["gain_per_strain"] = 0.4;
+      if (!jw.contains("startup_gain_per_strain")) jw["startup_gain_per_strain"] = 2.0;
+      s.protocol.gain_per_strain = jw["gain_per_strain"].get<double>();
+      s.protocol.startup_gain_per_strain = jw["startup_gain_per_strain"].get<double>();
+    }
+    if (jpr.contains("control_every_steps")) {
+      s.protocol.control_every_steps = jpr["control_every_steps"].get<long>();
+      check(!paper || s.protocol.control_every_steps == 1, "scene.protocol.control_every_steps",
+            "got " + std::to_string(s.protocol.control_every_steps) +
+                "; allowed: 1 with controller \"paper\" (the paper's law acts every step)");
+    }
     s.protocol.startup_tolerance = jpr["startup_tolerance"].get<double>();
     s.protocol.startup_max_strain = jpr["startup_max_strain"].get<double>();
   } else if (type == "fixed_shear_stress") {
@@ -180,7 +256,11 @@ Scene load_scene(const nlohmann::json& input) {
   }
 
   const auto& jr = doc["run"];
-  s.run.dt = jr["dt"].get<double>();
+  const bool dt_given = jr.contains("dt");
+  if (dt_given) {
+    s.run.dt = jr["dt"].get<double>();
+    s.run.dt_chosen = jr.contains("dt_rule");  // a scene as run, whose dt the engine chose
+  }
   s.run.transient_strain = jr["transient_strain"].get<double>();
   s.run.measure_strain = jr["measure_strain"].get<double>();
   s.run.sample_every_strain = jr["sample_every_strain"].get<double>();
@@ -259,6 +339,14 @@ Scene load_scene(const nlohmann::json& input) {
     s.lubrication = l;
   }
 
+  if (!dt_given) {
+    // No dt: the cheapest accurate one for this scene's stiffest contact (and its lubrication).
+    s.run.dt = chosen_time_step(s);
+    s.run.dt_chosen = true;
+    doc["run"]["dt"] = s.run.dt;
+    doc["run"]["dt_rule"] = time_step_rule(s);
+  }
+
   // Checks the schema cannot express.
   check(s.particles.radii.size() == s.particles.number_fractions.size(), "scene.particles.number_fractions",
         "has " + std::to_string(s.particles.number_fractions.size()) + " entries but radii has " +
@@ -316,6 +404,14 @@ Scene load_scene(const nlohmann::json& input) {
 
   s.json = doc;
   return s;
+}
+
+void complete_scene_defaults(nlohmann::json& doc) {
+  try {
+    doc = load_scene(doc).json;
+  } catch (const InputError&) {
+    // Left as it is: whoever validates it names the problem.
+  }
 }
 
 Scene load_scene_file(const std::string& path) { return load_scene(read_json_file(path, "scene file")); }

@@ -41,13 +41,19 @@ struct Scene {
     double shear_rate = 0;   // imposed rate (fixed_shear_stress: the initial rate), 1/tau_I
     double sigma_yy = 0;     // fixed_normal_stress set point
     double sigma_xy = 0;     // fixed_shear_stress set point
-    double gain = 0;
+    double gain = 0;         // fixed_shear_stress; fixed_normal_stress with controller "paper": alpha
     double startup_gain = 0, startup_tolerance = 0, startup_max_strain = 0;
+    // fixed_normal_stress: "relative" (d ln V / d strain = gain_per_strain * error) or "paper"
+    // (V += gain dt error each step); see protocols/fixed_normal_stress.hpp.
+    std::string controller = "relative";
+    double gain_per_strain = 0.4, startup_gain_per_strain = 2.0;
+    long control_every_steps = 0;  // 0: the controller's default interval
     double arrest_fraction = 0, arrest_window_strain = 0;
   } protocol;
 
   struct Run {
     double dt = 0.01;
+    bool dt_chosen = false;  // true: the engine chose dt from the contact time (run.dt absent)
     double transient_strain = 1, measure_strain = 4, sample_every_strain = 0.01;
     double skin = 0.3;
     double progress_every_seconds = 10;
@@ -103,13 +109,27 @@ struct Scene {
 Scene load_scene(const nlohmann::json& doc);
 Scene load_scene_file(const std::string& path);
 
-// Time-step limits of the stiffest contact term, for the check and for diagnostics.
+// Time-step limits of the stiffest contact term, for the check, the default and diagnostics.
 struct TimeStepLimits {
   double contact_time;  // duration of the shortest binary collision
   double critical;      // explicit integration is unstable above this
-  double recommended;   // contact_time / 50
+  double recommended;   // the largest accurate dt: contact_time / kStepsPerContact
 };
+// The default time step is contact_time / kStepsPerContact: the largest dt whose bias on mu and
+// phi stayed below the error bar of a 30-realisation x 10-strain ensemble at every point of the
+// time-step study (results/timestep, docs/timestep.md).
+inline constexpr double kStepsPerContact = 50.0;
 TimeStepLimits contact_time_step_limits(const Scene& scene);
+TimeStepLimits contact_time_step_limits(double min_radius, double density, double stiffness, double restitution,
+                                        double tangential_stiffness_ratio);
+
+// Fills in what the schema's defaults cannot: the fixed-normal-stress controller's own
+// defaults and, when run.dt is absent, the time step chosen from the contact time (then
+// run.dt_rule says how). Idempotent; load_scene and the campaign's job identity both use it.
+// Leaves a document it cannot read alone (the validator names the problem).
+void complete_scene_defaults(nlohmann::json& doc);
+// The chosen time step of a (schema-normalised) scene document: contact-time rule, wet limits.
+double default_time_step(const nlohmann::json& doc);
 
 // Things that are allowed but doubtful (dt above the accuracy guideline, a wet scene far from
 // the viscous limit, ...), each naming the field; the runner prints them and the summary

@@ -9,6 +9,7 @@
 #include "campaign/scheduler.hpp"
 #include "campaign_support.hpp"
 #include "core/error.hpp"
+#include "scene/scene.hpp"
 
 namespace grains::campaign {
 namespace {
@@ -115,6 +116,22 @@ TEST(CampaignSpec, OmittedAndExplicitTypedDefaultsHashTheSame) {
   a["base_scene"]["box"] = nlohmann::json::object();
   b["base_scene"]["box"] = {{"aspect", {1.0, 1.0, 1.0}}};
   EXPECT_EQ(ids(expand(parse_campaign(a))), ids(expand(parse_campaign(b))));
+}
+
+TEST(CampaignSpec, AnOmittedTimeStepIsTheChosenOneInTheJobsIdentity) {
+  // Without run.dt the job's scene carries the engine's chosen dt, so its identity says which dt
+  // it runs at; a chosen and an equal given dt are the same job, another dt is another job.
+  nlohmann::json chosen = tiny_campaign("dt");
+  chosen["base_scene"]["run"].erase("dt");
+  const std::vector<Job> jc = expand(parse_campaign(chosen));
+  const double dt = jc.at(0).scene["run"]["dt"].get<double>();
+  EXPECT_NEAR(dt, contact_time_step_limits(1.0, 1.0, 1.0, 0.5, 2.0 / 7.0).contact_time / kStepsPerContact, 1e-4 * dt);
+  EXPECT_TRUE(jc.at(0).scene["run"].contains("dt_rule"));
+  nlohmann::json given = tiny_campaign("dt");
+  given["base_scene"]["run"]["dt"] = dt;
+  EXPECT_EQ(ids(expand(parse_campaign(given))), ids(jc));
+  given["base_scene"]["run"]["dt"] = 0.01;
+  for (const std::string& id : ids(expand(parse_campaign(given)))) EXPECT_EQ(ids(jc).count(id), 0u);
 }
 
 TEST(CampaignSpec, ValuesThatAreTheSameNumberAreOneJobAndRejected) {

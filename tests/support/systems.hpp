@@ -98,9 +98,7 @@ inline Scene normal_stress_scene(int n, double sigma_yy, double shear_rate, doub
   Scene s = packed_scene(n, start_phi, shear_rate, seed);
   s.protocol.type = ProtocolType::FixedNormalStress;
   s.protocol.name = "fixed_normal_stress";
-  s.protocol.sigma_yy = sigma_yy;
-  s.protocol.gain = 0.1;
-  s.protocol.startup_gain = 10.0;
+  s.protocol.sigma_yy = sigma_yy;  // the default (relative) controller at its default gains
   s.protocol.startup_tolerance = 0.05;
   s.protocol.startup_max_strain = 2.0;
   return s;
