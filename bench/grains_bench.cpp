@@ -10,11 +10,12 @@
 //       (default: every 0.01 strain, as a run samples). One JSON line per repeat.
 //       --cg-iterations M (wet scenes): at most M conjugate-gradient iterations per squeeze solve,
 //       converged or not — a measurement of the solver's cost floor, not a way to run (M >= 1).
-//   grains_bench collision SCENE [--dt DT] [--vn V] [--vt W]
-//       one binary collision per radius pair of the scene (small-small, small-large, large-large)
+//   grains_bench collision SCENE [--dt DT] [--vn V] [--vt W] [--phases K]
+//       binary collisions per radius pair of the scene (small-small, small-large, large-large)
 //       at impact speed V (default 0.01) and tangential slip W (default V/5), at the scene's dt
-//       or DT: the measured e_n, e_t and contact steps, one JSON line per pair (the time-step
-//       study's two-sphere part, scripts/timestep_study.py).
+//       or DT, with K (default 16) initial gaps spread over one step of approach (the phase of
+//       the contact's start within a step): the mean, smallest and largest e_n and e_t, and the
+//       contact steps, one JSON line per pair (the time-step study, scripts/timestep_study.py).
 //   grains_bench breakdown SCENE STATE [--steps N] [--threads T]
 //       the cost of each part of a step measured alone on the loaded state: pair forces (with
 //       the stress, with the second half kick), neighbour build (and how often the run
@@ -63,6 +64,7 @@ struct Args {
   long sample_every = 0;
   int cg_iterations = 0;  // > 0: cap on the squeeze solve's CG iterations
   double dt = 0, vn = 0.01, vt = -1;  // collision
+  int phases = 16;
 };
 
 Args parse(int argc, char** argv) {
@@ -85,6 +87,7 @@ Args parse(int argc, char** argv) {
     else if (o == "--dt") a.dt = std::atof(v);
     else if (o == "--vn") a.vn = std::atof(v);
     else if (o == "--vt") a.vt = std::atof(v);
+    else if (o == "--phases") a.phases = std::max(1, std::atoi(v));
     else if (o == "--cg-iterations") {
       a.cg_iterations = std::atoi(v);
       if (a.cg_iterations < 1) throw InputError("--cg-iterations: got " + std::string(v) + "; allowed: an integer >= 1");
@@ -248,10 +251,23 @@ int collision(const Args& a, Scene s) {
   std::sort(radii.begin(), radii.end());
   for (std::size_t i = 0; i < radii.size(); ++i)
     for (std::size_t j = i; j < radii.size(); ++j) {
-      const CollisionResult r = binary_collision(s, radii[i], radii[j], a.vn, vt);
+      double en = 0, et = 0, en_lo = 1e300, en_hi = -1e300, et_lo = 1e300, et_hi = -1e300, steps = 0;
+      for (int k = 0; k < a.phases; ++k) {
+        const double gap = 0.001 + (k + 0.5) / a.phases * a.vn * s.run.dt;
+        const CollisionResult r = binary_collision(s, radii[i], radii[j], a.vn, vt, gap);
+        en += r.e_n / a.phases;
+        et += r.e_t / a.phases;
+        steps += static_cast<double>(r.contact_steps) / a.phases;
+        en_lo = std::min(en_lo, r.e_n);
+        en_hi = std::max(en_hi, r.e_n);
+        et_lo = std::min(et_lo, r.e_t);
+        et_hi = std::max(et_hi, r.e_t);
+      }
       std::printf("{\"dt\": %.6g, \"contact_time_over_dt\": %.3f, \"ri\": %g, \"rj\": %g, \"vn\": %g, \"vt\": %g, "
-                  "\"e_n\": %.6f, \"e_t\": %.6f, \"contact_steps\": %ld}\n",
-                  s.run.dt, lim.contact_time / s.run.dt, radii[i], radii[j], a.vn, vt, r.e_n, r.e_t, r.contact_steps);
+                  "\"phases\": %d, \"e_n\": %.6f, \"e_n_min\": %.6f, \"e_n_max\": %.6f, \"e_t\": %.6f, "
+                  "\"e_t_min\": %.6f, \"e_t_max\": %.6f, \"contact_steps\": %.2f}\n",
+                  s.run.dt, lim.contact_time / s.run.dt, radii[i], radii[j], a.vn, vt, a.phases, en, en_lo, en_hi, et,
+                  et_lo, et_hi, steps);
     }
   return 0;
 }

@@ -24,7 +24,7 @@ void add_sphere(ParticleState& p, double x, double y, double z, double r, double
 }
 }  // namespace
 
-CollisionResult binary_collision(const Scene& scene, double ri, double rj, double vn0, double vt0) {
+CollisionResult binary_collision(const Scene& scene, double ri, double rj, double vn0, double vt0, double gap) {
   Scene s = scene;
   s.particles.count = 2;
   s.protocol.type = ProtocolType::FixedVolume;
@@ -35,7 +35,7 @@ CollisionResult binary_collision(const Scene& scene, double ri, double rj, doubl
   const double side = 20.0 * (ri + rj) + 10.0;
   sim.box() = LeesEdwardsBox{side, side, side, 0, 0};
   add_sphere(p, 0.3 * side, 0.5 * side, 0.5 * side, ri, s.particles.density);
-  add_sphere(p, 0.3 * side + ri + rj + 0.001, 0.5 * side, 0.5 * side, rj, s.particles.density);
+  add_sphere(p, 0.3 * side + ri + rj + gap, 0.5 * side, 0.5 * side, rj, s.particles.density);
   // The centre-of-mass frame is irrelevant; give each half the relative velocity.
   p.body[0].vx = 0.5 * vn0;
   p.body[1].vx = -0.5 * vn0;

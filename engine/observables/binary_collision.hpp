@@ -14,6 +14,8 @@ struct CollisionResult {
 };
 
 // scene: the contact law and the time step (its particles and protocol are not used).
-CollisionResult binary_collision(const Scene& scene, double ri, double rj, double vn0, double vt0);
+// gap: the initial surface gap; which fraction of a step the contact starts in depends on it
+// (at large dt the restitution depends on that phase: average over it for a flow's collisions).
+CollisionResult binary_collision(const Scene& scene, double ri, double rj, double vn0, double vt0, double gap = 0.001);
 
 }  // namespace grains
