@@ -5,9 +5,11 @@
 #include <fstream>
 #include <iostream>
 #include <memory>
+#include <set>
 
 #include "app/commands.hpp"
 #include "campaign/campaign_spec.hpp"
+#include "campaign/cost_model.hpp"
 #include "campaign/query.hpp"
 #include "campaign/scheduler.hpp"
 #include "campaign/status.hpp"
@@ -22,7 +24,8 @@ namespace {
 using namespace grains::campaign;
 
 struct CampaignArgs {
-  std::string path, db;
+  std::string path, db, model, out;
+  int cores = 0, particles = 2000;
   int jobs = 0, threads = 0, max_attempts = 0;
   bool quiet = false;
   std::string format = "table";
@@ -148,6 +151,104 @@ int campaign_expand(const CampaignArgs& a) {
   return 0;
 }
 
+int campaign_plan(const CampaignArgs& a) {
+  const CampaignSpec spec = load_campaign_file(a.path);
+  const std::vector<Job> jobs = expand(spec);
+  const CostModel model = CostModel::load(a.model);
+  const int cores = a.cores > 0 ? a.cores : available_cores();
+  ResourceOverrides ov;
+  if (a.threads > 0) ov.threads_per_job = a.threads;
+  if (a.jobs > 0) ov.concurrent_jobs = a.jobs;
+  const SchedulerOptions o = scheduler_options(spec, ov, cores);
+  // Jobs already done in the store (when there is one) are not to be run again.
+  std::set<std::string> done;
+  const std::string db = a.db.empty() ? spec.database_path() : a.db;
+  if (std::filesystem::exists(db) && is_sqlite_file(db)) {
+    Store store(db, Store::Access::Read);
+    std::set<std::string> unfinished;
+    for (const JobRow& r : store.unfinished_jobs(spec.name)) unfinished.insert(r.id);
+    if (store.campaign_spec(spec.name))
+      for (const Job& j : jobs)
+        if (!unfinished.count(j.id)) done.insert(j.id);
+  }
+  nlohmann::json per_job = nlohmann::json::array();
+  std::vector<double> walls, walls_left;
+  double total = 0, left = 0;
+  const std::vector<const Axis*> axes = spec.axes();
+  std::vector<std::vector<std::string>> rows;
+  for (const Job& j : jobs) {
+    nlohmann::json scene = j.scene;
+    scene["threads"] = o.threads_per_job;
+    const auto c = predict_cost(model, scene);
+    if (!c) throw InputError("invalid campaign: job " + j.id + " has no shear rate or time step to plan with");
+    total += c->cpu_seconds;
+    walls.push_back(c->wall_seconds);
+    const bool is_done = done.count(j.id) > 0;
+    if (!is_done) {
+      left += c->cpu_seconds;
+      walls_left.push_back(c->wall_seconds);
+    }
+    per_job.push_back({{"job_id", j.id}, {"parameters", j.parameters}, {"seed", j.seed}, {"done", is_done},
+                       {"steps", c->steps.prepare + c->steps.run}, {"phi", c->phi},
+                       {"ns_per_particle_step", c->ns_per_particle_step}, {"cpu_seconds", c->cpu_seconds}});
+    std::vector<std::string> r = {j.id.substr(0, 12)};
+    for (const Axis* ax : axes) r.push_back(j.parameters[ax->path].dump());
+    r.push_back(std::to_string(j.seed));
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.3g", c->steps.prepare + c->steps.run);
+    r.push_back(buf);
+    std::snprintf(buf, sizeof buf, "%.3f", c->phi);
+    r.push_back(buf);
+    std::snprintf(buf, sizeof buf, "%.1f", c->cpu_seconds);
+    r.push_back(buf);
+    r.push_back(is_done ? "done" : "");
+    rows.push_back(std::move(r));
+  }
+  const double wall = scheduled_wall_seconds(walls, o.concurrent_jobs);
+  const double wall_left = scheduled_wall_seconds(walls_left, o.concurrent_jobs);
+  if (a.format == "json") {
+    const nlohmann::json out = {{"campaign", spec.name}, {"jobs", per_job}, {"total_cpu_seconds", total},
+                                {"remaining_cpu_seconds", left}, {"wall_seconds", wall}, {"remaining_wall_seconds", wall_left},
+                                {"cores", cores}, {"concurrent_jobs", o.concurrent_jobs}, {"threads_per_job", o.threads_per_job},
+                                {"cost_model", model.source}, {"cost_model_host", model.host},
+                                {"cost_model_calibrated_utc", model.calibrated_utc}};
+    std::cout << out.dump(2) << "\n";
+    return 0;
+  }
+  std::vector<std::string> header = {"job_id"};
+  for (const Axis* ax : axes) header.push_back(ax->name);
+  for (const char* h : {"seed", "steps", "phi", "cpu_s", ""}) header.push_back(h);
+  TextTable t;
+  t.header = header;
+  t.right_align.assign(header.size(), true);
+  t.right_align[0] = false;
+  t.rows = std::move(rows);
+  std::cout << t.render();
+  std::cout << "campaign " << spec.name << ": " << jobs.size() << " jobs, " << total / 3600.0 << " CPU-hours in all ("
+            << duration_text(total) << "); " << duration_text(wall) << " of wall time on " << o.concurrent_jobs << " x "
+            << o.threads_per_job << " cores";
+  if (!done.empty())
+    std::cout << "; " << done.size() << " done in " << db << ", " << left / 3600.0 << " CPU-hours and "
+              << duration_text(wall_left) << " to go";
+  std::cout << "\ncost model: " << model.source
+            << (model.source == "reference" ? " (the reference machine; grains campaign calibrate measures this one)" : "")
+            << ", calibrated " << model.calibrated_utc << " on " << model.host << "\n";
+  return 0;
+}
+
+int campaign_calibrate(const CampaignArgs& a) {
+  const std::string out = a.out.empty() ? CostModel::default_path() : a.out;
+  if (out.empty()) throw InputError("--out: no default location (HOME is not set); allowed: a file path");
+  const CostModel m = calibrate(a.particles, a.quiet ? nullptr : &std::cerr);
+  std::filesystem::path p(out);
+  if (p.has_parent_path()) std::filesystem::create_directories(p.parent_path());
+  std::ofstream f(out);
+  f << m.to_json().dump(2) << "\n";
+  if (!f) throw InputError("cannot write " + out);
+  std::cout << m.to_json().dump(2) << "\nwrote " << out << "\n";
+  return 0;
+}
+
 int query(const QueryArgs& a) {
   existing_store(a.db, "");
   Store store(a.db, Store::Access::Read);
@@ -191,6 +292,26 @@ void add_campaign_commands(CLI::App& app, Action& action) {
       ->check(CLI::IsMember({"table", "csv", "json"}));
   expand_cmd->add_flag("--ids", args->ids_only, "only the job ids, one per line");
   expand_cmd->callback([&action, args] { action = [args] { return campaign_expand(*args); }; });
+
+  CLI::App* plan = campaign->add_subcommand(
+      "plan", "the campaign's cost before it runs: CPU seconds per job and in all, wall time on the cores (cost model)");
+  plan->add_option("campaign", args->path, "campaign JSON file")->required();
+  plan->add_option("--cores", args->cores, "cores to plan for (default: this machine's)")->check(CLI::Range(1, 1000000));
+  plan->add_option("--jobs,-j", args->jobs, "concurrent jobs (default: campaign resources, else cores / threads)")
+      ->check(CLI::Range(1, 1000000));
+  plan->add_option("--threads,-t", args->threads, "threads per job (default: campaign resources, else 1)")->check(CLI::Range(1, 1024));
+  plan->add_option("--model", args->model, "cost model file (default: grains campaign calibrate's, else the reference machine's)");
+  plan->add_option("--db", args->db, "store whose done jobs are left out of the remaining time (default: the campaign's)");
+  plan->add_option("--format", args->format, "table or json (per-job cpu_seconds and total_cpu_seconds)")
+      ->check(CLI::IsMember({"table", "json"}));
+  plan->callback([&action, args] { action = [args] { return campaign_plan(*args); }; });
+
+  CLI::App* calib = campaign->add_subcommand(
+      "calibrate", "measure this machine's cost model (short runs at four phi, N = 2000, wet and two threads; ~20 s)");
+  calib->add_option("--out,-o", args->out, "where to write it (default: $GRAINS_COST_MODEL or ~/.config/grains/cost_model.json)");
+  calib->add_option("--particles", args->particles, "particles of the calibration runs")->check(CLI::Range(200, 1000000));
+  calib->add_flag("--quiet,-q", args->quiet, "no progress lines");
+  calib->callback([&action, args] { action = [args] { return campaign_calibrate(*args); }; });
 
   auto q = std::make_shared<QueryArgs>();
   CLI::App* query_cmd = app.add_subcommand(

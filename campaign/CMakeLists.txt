@@ -13,6 +13,7 @@ add_library(grains_campaign
   text_table.cpp
   query.cpp
   status.cpp
+  cost_model.cpp
 )
 target_include_directories(grains_campaign PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(grains_campaign PUBLIC grains_engine nlohmann_json::nlohmann_json SQLite::SQLite3

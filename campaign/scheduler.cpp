@@ -1,5 +1,7 @@
 #include "campaign/scheduler.hpp"
 
+#include "campaign/cost_model.hpp"
+
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -71,23 +73,6 @@ class BlockedSignals {
 };
 
 }  // namespace
-
-double expected_work(const nlohmann::json& scene) {
-  const nlohmann::json* n = find_path(scene, "particles.count");
-  const nlohmann::json* dt = find_path(scene, "run.dt");
-  if (!n || !dt || !n->is_number() || !dt->is_number()) return NAN;
-  auto number = [&](const std::string& path, double fallback) {
-    const nlohmann::json* v = find_path(scene, path);
-    return v && v->is_number() ? v->get<double>() : fallback;
-  };
-  // Preparation steps (the engine's defaults when the scene has no preparation object).
-  const double prepare = number("particles.preparation.grow_steps", 20000) + number("particles.preparation.relax_steps", 5000);
-  double strain = number("run.transient_strain", 0) + number("run.measure_strain", 0);
-  strain += number("protocol.startup_max_strain", 0) * 0.5;  // fixed normal stress: the start-up, typically half its cap
-  const double rate = number("protocol.shear_rate", number("protocol.initial_shear_rate", NAN));
-  if (!(rate > 0)) return NAN;
-  return n->get<double>() * (prepare + strain / (rate * dt->get<double>()));
-}
 
 EngineFeatures probe_engine(const std::string& executable) {
   const std::string help = capture_output(executable, {"run", "--help"});
@@ -329,8 +314,8 @@ void Scheduler::reap() {
 }
 
 std::string Scheduler::eta_text() const {
-  // Particle-steps per second of one job slot: from the fresh runs that finished here, else
-  // from the running jobs' progress files.
+  // How much faster this machine runs than the cost model predicts: from the fresh runs that
+  // finished here, else from the running jobs' progress files, else the model as it is.
   const double now = monotonic_seconds();
   double speed = finished_seconds_ > 0 ? finished_work_ / finished_seconds_ : NAN;
   double remaining = 0;
@@ -344,9 +329,9 @@ std::string Scheduler::eta_text() const {
     const double work = w == work_.end() ? NAN : w->second;
     if (progress && (*progress)["eta_seconds"].is_number() && (*progress)["eta_seconds"].get<double>() >= 0) {
       remaining += (*progress)["eta_seconds"].get<double>();
-      const auto n = particles_.find(r.job.id);
-      if ((*progress)["steps_per_second"].is_number() && n != particles_.end() && std::isfinite(n->second)) {
-        progress_speed += (*progress)["steps_per_second"].get<double>() * n->second;
+      const auto st = step_seconds_.find(r.job.id);
+      if ((*progress)["steps_per_second"].is_number() && st != step_seconds_.end() && std::isfinite(st->second)) {
+        progress_speed += (*progress)["steps_per_second"].get<double>() * st->second;
         ++progress_jobs;
       }
     } else {
@@ -354,7 +339,7 @@ std::string Scheduler::eta_text() const {
     }
   }
   if (!std::isfinite(speed) && progress_jobs > 0) speed = progress_speed / progress_jobs;
-  if (!std::isfinite(speed)) return "?";
+  if (!std::isfinite(speed)) speed = 1.0;  // the cost model's prediction
   for (const auto& [work, r] : pending_estimate) {
     if (!std::isfinite(work)) known = false;
     else remaining += std::max(0.0, work / speed - (now - r->started));
@@ -389,15 +374,23 @@ RunReport Scheduler::run() {
   const std::vector<JobRow> unfinished = store_.unfinished_jobs(spec_.name);
   for (const JobRow& row : unfinished) unfinished_[row.id] = row;
   {
-    std::map<std::string, std::pair<double, double>> point;  // expected work, particles
-    for (const auto& [sp, scene] : store_.unfinished_state_points(spec_.name)) {
+    // Predicted wall seconds of each job and of one of its steps (the cost model: calibrated on
+    // this machine, else the reference machine's), so the ETA is known before any job reports.
+    const CostModel model = CostModel::load();
+    std::map<std::string, std::pair<double, double>> point;  // predicted wall seconds, per step
+    for (const auto& [sp, stored] : store_.unfinished_state_points(spec_.name)) {
+      nlohmann::json scene = stored;
+      scene["threads"] = opt_.threads_per_job;
+      const auto c = predict_cost(model, scene);
       const nlohmann::json* n = find_path(scene, "particles.count");
-      point[sp] = {expected_work(scene), n && n->is_number() ? n->get<double>() : NAN};
+      point[sp] = c && n && n->is_number()
+                      ? std::pair{c->wall_seconds, 1e-9 * n->get<double>() * c->ns_per_particle_step / opt_.threads_per_job}
+                      : std::pair<double, double>{NAN, NAN};
     }
     for (const JobRow& row : unfinished) {
       const auto it = point.find(row.state_point_id);
       work_[row.id] = it == point.end() ? NAN : it->second.first;
-      particles_[row.id] = it == point.end() ? NAN : it->second.second;
+      step_seconds_[row.id] = it == point.end() ? NAN : it->second.second;
     }
   }
   const Recovery first = recover_stale();

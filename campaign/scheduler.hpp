@@ -25,9 +25,6 @@ struct EngineFeatures {
 };
 EngineFeatures probe_engine(const std::string& executable);
 
-// Expected cost of a job in particle-steps (preparation plus the strain it will run at its
-// imposed or initial shear rate), for the ETA; NaN when the scene does not say.
-double expected_work(const nlohmann::json& scene);
 
 struct ResourceOverrides {  // from the command line
   std::optional<int> concurrent_jobs, threads_per_job, max_attempts;
@@ -99,8 +96,8 @@ class Scheduler {
   std::map<pid_t, Running> running_;
   std::map<std::string, JobRow> unfinished_;  // this campaign's jobs not done, by id
   std::deque<std::string> queue_;             // ids to start, front first
-  std::map<std::string, double> work_;        // expected_work of each unfinished job
-  std::map<std::string, double> particles_;   // and its number of particles
+  std::map<std::string, double> work_;          // predicted wall seconds of each unfinished job (cost model)
+  std::map<std::string, double> step_seconds_;  // and of one of its time steps
   double finished_work_ = 0, finished_seconds_ = 0;  // of the fresh runs that finished here
   RunReport report_;
   int stop_signal_ = 0;
