@@ -326,18 +326,22 @@ std::vector<Job> expand(const CampaignSpec& spec) {
     }
 
     std::string point_id;
+    nlohmann::json completed;  // the state point's scene as the engine completes it (seed 1st)
     for (std::size_t si = 0; si < spec.seeds.size(); ++si) {
       nlohmann::json s = scene;
       if (!s.contains("particles") || !s["particles"].is_object()) s["particles"] = nlohmann::json::object();
       s["particles"]["seed"] = spec.seeds[si];
       if (si == 0) {
         try {
-          (void)load_scene(s);  // schema and physics, once per state point (the seed cannot make it invalid)
+          // Schema and physics, once per state point (the seed cannot make it invalid), and every
+          // default filled in (normalize_scene's result: the seed does not change any of them).
+          completed = load_scene(s).json;
         } catch (const InputError& e) {
           bad_point(spec, point, e.what());
         }
       }
-      normalize_scene(s);
+      s = completed;
+      s["particles"]["seed"] = spec.seeds[si];
       Job job;
       job.scene = identity_scene(s);
       job.id = job_id(s);
