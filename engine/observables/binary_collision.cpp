@@ -6,23 +6,6 @@
 
 namespace grains {
 
-namespace {
-void add_sphere(ParticleState& p, double x, double y, double z, double r, double density) {
-  const std::size_t i = p.size();
-  p.body.push_back(Body{});
-  p.force.push_back({});
-  p.torque.push_back({});
-  p.displacement.push_back({});
-  p.id.push_back(static_cast<std::int32_t>(i));
-  p.species.push_back(r > 1.2 ? 1 : 0);  // small and large of the bidisperse default
-  p.set_sphere(i, r, density);
-  Body& b = p.body[i];
-  b.x = x;
-  b.y = y;
-  b.z = z;
-  b.vx = b.vy = b.vz = b.wx = b.wy = b.wz = 0;
-}
-}  // namespace
 
 CollisionResult binary_collision(const Scene& scene, double ri, double rj, double vn0, double vt0, double gap) {
   Scene s = scene;
@@ -34,8 +17,9 @@ CollisionResult binary_collision(const Scene& scene, double ri, double rj, doubl
   ParticleState& p = sim.particles();
   const double side = 20.0 * (ri + rj) + 10.0;
   sim.box() = LeesEdwardsBox{side, side, side, 0, 0};
-  add_sphere(p, 0.3 * side, 0.5 * side, 0.5 * side, ri, s.particles.density);
-  add_sphere(p, 0.3 * side + ri + rj + gap, 0.5 * side, 0.5 * side, rj, s.particles.density);
+  // Species: small and large of the bidisperse default.
+  p.add_sphere(0.3 * side, 0.5 * side, 0.5 * side, ri, s.particles.density, ri > 1.2 ? 1 : 0);
+  p.add_sphere(0.3 * side + ri + rj + gap, 0.5 * side, 0.5 * side, rj, s.particles.density, rj > 1.2 ? 1 : 0);
   // The centre-of-mass frame is irrelevant; give each half the relative velocity.
   p.body[0].vx = 0.5 * vn0;
   p.body[1].vx = -0.5 * vn0;

@@ -13,6 +13,24 @@ void ParticleState::set_sphere(std::size_t i, double radius, double density) {
   b.inv_inertia = 1.0 / (0.4 * b.mass * radius * radius);
 }
 
+std::size_t ParticleState::add_sphere(double x, double y, double z, double radius, double density,
+                                      std::int32_t sp) {
+  const std::size_t i = size();
+  body.push_back(Body{});
+  force.push_back({});
+  torque.push_back({});
+  displacement.push_back({});
+  id.push_back(static_cast<std::int32_t>(i));
+  species.push_back(sp);
+  set_sphere(i, radius, density);
+  Body& b = body[i];
+  b.x = x;
+  b.y = y;
+  b.z = z;
+  b.vx = b.vy = b.vz = b.wx = b.wy = b.wz = 0;
+  return i;
+}
+
 namespace {
 template <class T, class S>
 void apply(std::vector<T>& v, const std::vector<std::int32_t>& order, S& scratch) {

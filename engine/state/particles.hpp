@@ -43,6 +43,9 @@ struct ParticleState {
   // Sets radius, mass and their inverses of particle i for a solid sphere of density rho.
   void set_sphere(std::size_t i, double radius, double density);
 
+  // Appends a sphere at rest at (x, y, z) with the next id; returns its index.
+  std::size_t add_sphere(double x, double y, double z, double radius, double density, std::int32_t species);
+
   // Reorders every per-particle array: new index k holds old particle order[k].
   // scratch buffers are kept so the step loop does not allocate.
   void permute(const std::vector<std::int32_t>& order);

@@ -30,17 +30,7 @@ inline Scene basic_scene(double friction = 0.5, double restitution = 0.5, double
 
 // Appends a particle at rest.
 inline void add_particle(ParticleState& p, double x, double y, double z, double r, double density = 1.0) {
-  const std::size_t i = p.size();
-  p.body.push_back(Body{});
-  p.force.push_back({});
-  p.torque.push_back({});
-  p.displacement.push_back({});
-  p.id.push_back(static_cast<std::int32_t>(i));
-  p.species.push_back(r > 1.2 ? 1 : 0);
-  p.set_sphere(i, r, density);
-  Body& b = p.body[i];
-  b.x = x; b.y = y; b.z = z;
-  b.vx = b.vy = b.vz = b.wx = b.wy = b.wz = 0;
+  p.add_sphere(x, y, z, r, density, r > 1.2 ? 1 : 0);
 }
 
 // n bidisperse spheres at random non-overlapping positions in a cube
