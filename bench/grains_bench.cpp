@@ -131,6 +131,7 @@ int time_steps(const Args& a, const Scene& s) {
     Simulation sim(s);
     sim.set_threads(a.threads);
     load(sim, s, a.state);
+    if (a.cg_iterations > 0) sim.cap_lubrication_iterations(a.cg_iterations);
     sim.neighbors().build(sim.particles(), sim.box(), a.threads);
     const long builds0 = sim.neighbors().builds();
     const ContactForces probe;
@@ -276,10 +277,7 @@ int main(int argc, char** argv) {
   try {
     const Args a = parse(argc, argv);
     Scene s = load_scene_file(a.scene);
-    if (a.cg_iterations > 0) {
-      if (!s.lubrication) throw InputError("--cg-iterations: the scene has no lubrication");
-      s.lubrication->max_iterations = a.cg_iterations;
-    }
+    if (a.cg_iterations > 0 && !s.lubrication) throw InputError("--cg-iterations: the scene has no lubrication");
     if (a.command == "prepare") return prepare(a, s);
     if (a.command == "time") return time_steps(a, s);
     if (a.command == "breakdown") return breakdown(a, s);

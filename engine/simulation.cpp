@@ -30,7 +30,6 @@ Simulation::Simulation(const Scene& scene)
                             ? LubricationParams::Preconditioner::SymmetricGaussSeidel
                             : LubricationParams::Preconditioner::BlockJacobi;
     lp.tolerance = scene.lubrication->tolerance;
-    if (scene.lubrication->max_iterations > 0) lp.max_iterations = scene.lubrication->max_iterations;
     lp.stokes_drag = scene.lubrication->stokes_drag;
     lp.log_terms = scene.lubrication->log_terms;
     lubrication_ = std::make_unique<SqueezeLubrication>(lp);
@@ -39,6 +38,12 @@ Simulation::Simulation(const Scene& scene)
   if (scene.observables.energy_balance) audit_ = std::make_unique<EnergyAudit>();
   if (scene.observables.profiles) particle_stress_ = std::make_unique<ParticleStress>();
   configure_neighbors();
+}
+
+void Simulation::cap_lubrication_iterations(int max_iterations) {
+  if (!lubrication_) throw InputError("the scene has no lubrication to cap the solver of");
+  if (max_iterations < 1) throw InputError("a CG iteration cap must be >= 1");
+  lubrication_->set_max_iterations(max_iterations);
 }
 
 void Simulation::begin_energy_audit() {

@@ -99,6 +99,9 @@ class Simulation {
     return particle_stress_valid_ ? &particle_stress_->virial() : nullptr;
   }
   const LubricationStepStats& last_lubrication_stats() const { return lub_stats_; }
+  // Benchmark only: at most max_iterations CG iterations per squeeze solve, converged or not
+  // (the solver's cost floor, grains_bench time --cg-iterations). Throws for a dry scene.
+  void cap_lubrication_iterations(int max_iterations);
   // Mean iterations per implicit solve since construction (0: none).
   double mean_lubrication_iterations() const {
     return lubrication_ && lubrication_->solves() > 0

@@ -64,6 +64,9 @@ class SqueezeLubrication {
  public:
   explicit SqueezeLubrication(const LubricationParams& p);
   const LubricationParams& params() const { return p_; }
+  // A cap on the implicit solve's CG iterations, converged or not (a measurement of the
+  // solver's cost floor: grains_bench time --cg-iterations; never a scene field).
+  void set_max_iterations(int m) { p_.max_iterations = m; }
 
   // kappa / h for a pair (h already regularised).
   double coefficient(double ri, double rj, double h) const;

@@ -68,10 +68,6 @@ struct Scene {
     std::string implicit_solve = "once_per_step";  // once_per_step | each_half_kick
     std::string preconditioner = "block_jacobi";   // block_jacobi | gauss_seidel
     double tolerance = 1e-2;
-    // Not a scene field: a cap on the squeeze solve's CG iterations for measurements of the
-    // solver's cost floor (grains_bench time --cg-iterations); capped solves are not converged.
-    // 0: the solver's own limit.
-    int max_iterations = 0;
     bool stokes_drag = false;
     bool log_terms = false;  // the log-order normal, tangential and rotational terms
   };
