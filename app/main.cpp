@@ -16,21 +16,21 @@ int main(int argc, char** argv) {
   grains::cli::add_analysis_commands(app, action);
   CLI11_PARSE(app, argc, argv);
   try {
-    return action ? action() : 0;
+    return action ? action() : grains::exit_code::done;
   } catch (const grains::Interrupted& e) {
     std::cerr << "grains: " << e.what() << "\n";
-    return 128 + e.signal;
+    return grains::exit_code::stopped_by(e.signal);
   } catch (const grains::InputError& e) {
     std::cerr << "grains: " << e.what() << "\n";
-    return 2;
+    return grains::exit_code::bad_input;
   } catch (const grains::InstabilityError& e) {
     std::cerr << "grains: unstable: " << e.what() << "\n";
-    return 3;
+    return grains::exit_code::unstable;
   } catch (const grains::CheckpointError& e) {
     std::cerr << "grains: checkpoint: " << e.what() << "\n";
-    return 4;
+    return grains::exit_code::checkpoint_refused;
   } catch (const std::exception& e) {
     std::cerr << "grains: error: " << e.what() << "\n";
-    return 1;
+    return grains::exit_code::internal_error;
   }
 }

@@ -1,5 +1,7 @@
 #include "campaign/job_process.hpp"
 
+#include "core/error.hpp"
+
 #include <fcntl.h>
 #include <signal.h>
 #include <sys/file.h>
@@ -60,7 +62,7 @@ pid_t start_child(const ChildSpec& spec) {
 #ifdef __linux__
     ::prctl(PR_SET_PDEATHSIG, SIGTERM);
 #endif
-    if (::getppid() != parent) ::_exit(143);  // the campaign died before prctl took effect
+    if (::getppid() != parent) ::_exit(grains::exit_code::stopped_by(SIGTERM));  // the campaign died before prctl took effect
     const int in = ::open("/dev/null", O_RDONLY);
     const int out = ::open(spec.stdout_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     const int err = ::open(spec.stderr_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);

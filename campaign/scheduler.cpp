@@ -106,8 +106,8 @@ SchedulerOptions scheduler_options(const CampaignSpec& spec, const ResourceOverr
 }
 
 int RunReport::exit_code() const {
-  if (stop_signal) return 128 + stop_signal;
-  return counts.get(job_state::failed) > 0 ? 1 : 0;
+  if (stop_signal) return grains::exit_code::stopped_by(stop_signal);
+  return counts.get(job_state::failed) > 0 ? grains::exit_code::internal_error : grains::exit_code::done;
 }
 
 Scheduler::Scheduler(Store& store, const CampaignSpec& spec, SchedulerOptions options)
@@ -216,7 +216,7 @@ void Scheduler::handle_exit(Running& r, const ExitStatus& status) {
   const std::string& id = r.job.id;
   const std::string dir = store_.job_dir(id);
   const double seconds = monotonic_seconds() - r.started;
-  const bool interrupted = status.exited() ? (status.code == 130 || status.code == 143)
+  const bool interrupted = status.exited() ? grains::exit_code::is_interrupted(status.code)
                                            : (status.signal == SIGINT || status.signal == SIGTERM);
   std::string why;
   if ((status.exited() && status.code == 0) || interrupted) {
