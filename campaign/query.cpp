@@ -235,6 +235,16 @@ Filter parse_filter(const std::string& text, const Context& ctx, Store& store) {
     const double d = std::strtod(v.c_str(), &end);
     if (end && *end == '\0' && !v.empty()) f.number = d;
   }
+  // A name that only holds numbers compared with something that is not one is a mistake
+  // (a typo, or text meant for another field), not a filter that silently matches nothing.
+  const bool numeric = f.ref.source == Source::Quantity || f.ref.source == Source::Seed ||
+                       f.ref.source == Source::Count || f.ref.source == Source::QuantityField ||
+                       (f.ref.source == Source::SummaryColumn && f.ref.key != "outcome") ||
+                       (f.ref.source == Source::JobColumn && (f.ref.key == "attempts" || f.ref.key == "started_at" ||
+                                                              f.ref.key == "ended_at"));
+  if (numeric && !f.number)
+    throw InputError("--where '" + text + "': " + trim(text.substr(0, best)) + " is a number, got '" + v +
+                     "'; allowed: a number (or true/false)");
   return f;
 }
 

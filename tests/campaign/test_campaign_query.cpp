@@ -209,6 +209,15 @@ TEST_F(CampaignQuery, BadColumnsAndFiltersNameWhatIsAllowed) {
   EXPECT_NE(error(o).find("no job's scene has this field"), std::string::npos) << error(o);
   o.where = {"mu>"};
   EXPECT_NE(error(o).find("no value"), std::string::npos) << error(o);
+  // A numeric name against text is an error naming it (it used to print "(no rows)").
+  o.where = {"mu=1; DROP TABLE jobs"};
+  EXPECT_NE(error(o).find("mu is a number, got '1; DROP TABLE jobs'; allowed: a number"), std::string::npos) << error(o);
+  o.where = {"seed=first"};
+  EXPECT_NE(error(o).find("seed is a number"), std::string::npos) << error(o);
+  o.where = {"phi.stderr<small"};
+  EXPECT_NE(error(o).find("is a number"), std::string::npos) << error(o);
+  o.where = {"state=done", "outcome=completed", "protocol.type=fixed_volume"};  // text names take text
+  EXPECT_EQ(error(o), "");
 }
 
 TEST_F(CampaignQuery, TheSqlExamplesOfTheGuideRunAsWritten) {
