@@ -15,6 +15,7 @@
 #include "campaign/status.hpp"
 #include "campaign/store.hpp"
 #include "campaign/text_table.hpp"
+#include "core/duration_text.hpp"
 #include "core/error.hpp"
 
 namespace grains::cli {
@@ -53,12 +54,6 @@ std::string existing_store(const std::string& path, const std::string& hint) {
   return path;
 }
 
-std::string duration_text(double s) {
-  const long t = static_cast<long>(s + 0.5);
-  if (t >= 3600) return std::to_string(t / 3600) + "h" + std::to_string((t % 3600) / 60) + "m";
-  if (t >= 60) return std::to_string(t / 60) + "m" + std::to_string(t % 60) + "s";
-  return std::to_string(t) + "s";
-}
 
 int campaign_run(const CampaignArgs& a) {
   const CampaignSpec spec = load_campaign_file(a.path);

@@ -16,7 +16,9 @@
 #include <sstream>
 
 #include "campaign/job_identity.hpp"
+#include "core/duration_text.hpp"
 #include "core/error.hpp"
+#include "io/checkpoint.hpp"
 
 namespace grains::campaign {
 
@@ -29,28 +31,9 @@ double monotonic_seconds() {
   return duration<double>(steady_clock::now().time_since_epoch()).count();
 }
 
-std::string duration_text(double s) {
-  if (!std::isfinite(s) || s < 0) return "?";
-  std::ostringstream o;
-  const long t = static_cast<long>(s + 0.5);
-  if (t >= 86400) o << t / 86400 << "d" << (t % 86400) / 3600 << "h";
-  else if (t >= 3600) o << t / 3600 << "h" << std::setw(2) << std::setfill('0') << (t % 3600) / 60 << "m";
-  else if (t >= 60) o << t / 60 << "m" << std::setw(2) << std::setfill('0') << t % 60 << "s";
-  else o << t << "s";
-  return o.str();
-}
 
 std::string short_id(const std::string& id) { return id.substr(0, 12); }
 
-void write_atomically(const std::string& path, const std::string& text) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream o(tmp, std::ios::trunc);
-    o << text;
-    if (!o) throw std::runtime_error("cannot write " + tmp);
-  }
-  fs::rename(tmp, path);
-}
 
 // The signals the scheduler waits for synchronously (sigtimedwait), blocked while it runs.
 sigset_t scheduler_signals() {
@@ -180,7 +163,7 @@ Scheduler::Start Scheduler::start_job(const JobRow& row) {
     std::error_code ignored;  // what cannot be removed makes the run fail, with its error kept
     for (const char* f : {job_files::summary, job_files::timeseries, job_files::checkpoint, job_files::progress})
       fs::remove(dir + "/" + f, ignored);
-    write_atomically(dir + "/" + job_files::scene, runnable_scene(store_.job_scene(row.id), opt_.threads_per_job).dump(2) + "\n");
+    write_file_atomically(dir + "/" + job_files::scene, runnable_scene(store_.job_scene(row.id), opt_.threads_per_job).dump(2) + "\n");
   }
 
   ChildSpec child;

@@ -9,6 +9,7 @@
 #include <iostream>
 #include <sstream>
 
+#include "core/duration_text.hpp"
 #include "core/error.hpp"
 #include "io/checkpoint.hpp"
 #include "io/snapshot_writer.hpp"
@@ -42,15 +43,6 @@ const char* outcome_name(Outcome o) {
 }
 
 namespace {
-std::string duration_text(double s) {
-  if (!std::isfinite(s) || s < 0) return "?";
-  std::ostringstream o;
-  const long t = static_cast<long>(s + 0.5);
-  if (t >= 3600) o << t / 3600 << "h" << std::setw(2) << std::setfill('0') << (t % 3600) / 60 << "m";
-  else if (t >= 60) o << t / 60 << "m" << std::setw(2) << std::setfill('0') << t % 60 << "s";
-  else o << t << "s";
-  return o.str();
-}
 
 // The quantities the progress line shows for each protocol.
 std::vector<std::string> progress_quantities(const Scene& s) {
