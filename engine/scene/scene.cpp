@@ -9,6 +9,7 @@
 
 #include "contact/hookean_contact.hpp"
 #include "core/error.hpp"
+#include "lubrication/squeeze_lubrication.hpp"
 #include "lubrication/tangential_lubrication.hpp"
 #include "scene/schema_validator.hpp"
 
@@ -77,18 +78,12 @@ constexpr double kExplicitLubricationMargin = 0.25;
 
 double explicit_lubrication_time_step_limit(const Scene& s) {
   if (!s.lubrication) return INFINITY;
-  const double r = s.min_radius();
-  if (s.lubrication->log_terms) {
-    // The whole pair resistance (squeeze, normal log term, tangential and rotational terms).
-    LubricationParams p;
-    p.viscosity = s.lubrication->viscosity;
-    p.h_min = s.lubrication->h_min;
-    return TangentialLubrication::explicit_time_step_limit(p, r, s.particles.density);
-  }
-  const double m = s.particles.density * 4.0 / 3.0 * std::numbers::pi * r * r * r;
-  const double a = 0.5 * r;
-  const double kappa = 6.0 * std::numbers::pi * s.lubrication->viscosity * a * a;
-  return 2.0 * (0.5 * m) * s.lubrication->h_min / kappa;
+  // The lubrication code's own limit for the smallest pair (one formula, used by the engine).
+  LubricationParams p;
+  p.viscosity = s.lubrication->viscosity;
+  p.h_min = s.lubrication->h_min;
+  return s.lubrication->log_terms ? TangentialLubrication::explicit_time_step_limit(p, s.min_radius(), s.particles.density)
+                                  : SqueezeLubrication::explicit_time_step_limit(p, s.min_radius(), s.particles.density);
 }
 
 namespace {
