@@ -8,6 +8,7 @@
 
 #include "campaign/job_identity.hpp"
 #include "campaign/store_schema.hpp"
+#include "observables/profiles.hpp"
 #include "version.hpp"
 
 namespace grains::campaign {
@@ -394,8 +395,7 @@ bool Store::finish_done(const ClaimedJob& job, const ProcessIdentity& owner, con
 void Store::store_profiles(const std::string& id, const std::string& mode) {
   db_.prepare("DELETE FROM profiles WHERE job_id = ?").bind(1, id).run();
   if (mode == "none") return;
-  static const std::vector<std::string> known = {"step", "strain", "measured", "bin", "position", "count", "phi",
-                                                 "velocity_x", "shear_rate", "inertial_number", "sigma_xy", "sigma_yy"};
+  static const std::vector<std::string> known(std::begin(kProfileColumns), std::end(kProfileColumns));
   for (const char* axis : {"y", "z"}) {
     const Timeseries t = read_timeseries(job_dir(id) + "/profiles_" + axis + ".csv");
     if (t.columns.empty()) continue;

@@ -123,7 +123,12 @@ void ProfileRecorder::open(bool append) {
       s.file = std::make_unique<std::ofstream>(file, std::ios::app);
     } else {
       s.file = std::make_unique<std::ofstream>(file, std::ios::trunc);
-      *s.file << "step,strain,measured,bin,position,count,phi,velocity_x,shear_rate,inertial_number,sigma_xy,sigma_yy\n";
+      const char* sep = "";
+      for (const char* c : kProfileColumns) {
+        *s.file << sep << c;
+        sep = ",";
+      }
+      *s.file << "\n";
     }
     if (!*s.file) throw InputError("cannot write " + file);
     *s.file << std::setprecision(10);

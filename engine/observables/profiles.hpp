@@ -53,6 +53,12 @@ class ParticleStress {
 };
 
 enum class ProfileAxis { Y = 1, Z = 2 };
+
+// The columns of profiles_y.csv / profiles_z.csv, in order: the file's header, and what the
+// campaign store keeps of them.
+inline constexpr const char* kProfileColumns[] = {"step",     "strain",     "measured",        "bin",
+                                                  "position", "count",      "phi",             "velocity_x",
+                                                  "shear_rate", "inertial_number", "sigma_xy", "sigma_yy"};
 const char* profile_axis_name(ProfileAxis a);
 
 struct Profile {
