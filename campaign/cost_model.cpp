@@ -71,19 +71,20 @@ constexpr double kTypicalStartupStrain = 0.2;
 }  // namespace
 
 CostModel CostModel::reference() {
-  // Measured with `grains campaign calibrate` on the reference machine (2-core x86-64 VM with
-  // AVX-512, docs/campaign.md "Cost plan"), N = 2000, one thread.
+  // Measured with `grains campaign calibrate` on the reference machine (this project's 2-core
+  // x86-64 VM with AVX-512, one time-step study run beside it; docs/campaign.md "Cost plan"),
+  // 2026-12-20, N = 2000, one thread.
   CostModel m;
   m.source = "reference";
   m.host = "reference machine (docs/campaign.md)";
   m.calibrated_utc = "2026-12-20";
-  m.step_ns = {{0.50, 21.0}, {0.56, 24.0}, {0.60, 28.0}, {0.64, 34.0}};
-  m.builds_per_strain = {{0.50, 40.0}, {0.56, 35.0}, {0.60, 30.0}, {0.64, 25.0}};
-  m.build_ns = 290;
-  m.sample_ns = 60;
-  m.prepare_ns = 16;
-  m.wet_factor = 5.0;
-  m.two_thread_speedup = 1.0;
+  m.step_ns = {{0.50, 27.9}, {0.56, 47.9}, {0.60, 90.4}, {0.64, 103.8}};
+  m.builds_per_strain = {{0.50, 52.5}, {0.56, 67.5}, {0.60, 107.5}, {0.64, 150.0}};
+  m.build_ns = 747;
+  m.sample_ns = 165;
+  m.prepare_ns = 62.6;
+  m.wet_factor = 3.93;
+  m.two_thread_speedup = 1.0;  // measured 0.52 beside another run; 1.0 on a quiet machine (docs/performance.md)
   return m;
 }
 
@@ -226,7 +227,8 @@ CostModel calibrate(int particles, std::ostream* progress) {
     const double t0 = now();
     sim.prepare();
     prepare_sum += (now() - t0) / (n * (s.particles.grow_steps + s.particles.relax_steps));
-    const long warm = std::lround(0.02 / (rate * s.run.dt));
+    // Shear well into the flowing state first: a fresh packing costs less per step than a sheared one.
+    const long warm = std::lround(0.3 / (rate * s.run.dt));
     timed_steps(sim, warm);
     const long steps = std::lround(0.4 / (rate * s.run.dt));
     const auto [seconds, builds] = timed_steps(sim, steps);

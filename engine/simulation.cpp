@@ -142,7 +142,7 @@ void Simulation::unstable(const std::string& cause) const {
     s << " Worst pair: particles " << particles_.id[stats_.worst_i] << " and " << particles_.id[stats_.worst_j]
       << " (radii " << a.radius << ", " << b.radius << "), overlap " << stats_.worst_overlap << " = "
       << stats_.max_overlap_ratio << " of the smaller radius, normal relative speed " << vn << ".";
-    s << " Its contact time is " << tc << "; a safe time step is <= " << tc / 50 << " (scene dt " << scene_.run.dt
+    s << " Its contact time is " << tc << "; a safe time step is <= " << tc / kStepsPerContact << " (scene dt " << scene_.run.dt
       << ", stability limit of the stiffest pair " << lim.critical << ").";
     s << " If dt is already safe, the load is too large for the stiffness: overlaps scale as stress/k.";
   } else {

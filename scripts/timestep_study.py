@@ -31,7 +31,7 @@ import argparse, csv, json, math, os, sqlite3, subprocess, sys, tempfile
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 OUT = os.path.join(ROOT, "results", "timestep")
 QUANTITIES = ["mu", "phi", "sigma_xy", "sigma_yy", "z"]
-COLLISION_DTS = [0.001, 0.01, 0.02, 0.05, 0.0931, 0.15, 0.2, 0.3, 0.4]
+COLLISION_DTS = [0.001, 0.01, 0.02, 0.04655, 0.05, 0.0931, 0.15, 0.2, 0.3, 0.4]
 IMPACT_SPEEDS = [0.001, 0.01, 0.1]
 
 
@@ -215,7 +215,7 @@ def table(args):
         w.writerows(out_rows)
     text = ["# Time-step study: bias against dt and cost per strain unit", "",
             f"Made by `scripts/timestep_study.py table` from `{os.path.relpath(args.store, ROOT)}`.",
-            f"Default dt of the engine: {ddt:g} (contact_time / 50)."] + lines
+            f"Default dt of the engine: {ddt:g} (contact_time / 100)."] + lines
     if hist_lines:
         text += ["", "### Fixed volume: P(Sigma_xy) per dt (measured samples)", "",
                  "| dt | seed | samples | mean | sd | 10% | 90% | fraction below 1e-4 |", "|---|---|---|---|---|---|---|---|"]
@@ -282,7 +282,7 @@ def main():
     ap.add_argument("part", choices=["collisions", "table"])
     ap.add_argument("--bench", default=os.path.join(ROOT, "build", "bench", "grains_bench"))
     ap.add_argument("--store", default=os.path.join(OUT, "timestep.sqlite"))
-    ap.add_argument("--default-dt", type=float, default=0.09311, help="the engine's chosen dt (contact_time / 50 for k = 1)")
+    ap.add_argument("--default-dt", type=float, default=0.04655, help="the engine's chosen dt (contact_time / 100 for k = 1)")
     args = ap.parse_args()
     if args.part == "collisions":
         collisions(args)

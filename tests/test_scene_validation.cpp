@@ -178,10 +178,10 @@ TEST(SceneValidation, AbsentTimeStepIsChosenFromTheContactTimeAndSaysSo) {
   const Scene s = load_scene(doc);
   const TimeStepLimits lim = contact_time_step_limits(s);
   EXPECT_TRUE(s.run.dt_chosen);
-  EXPECT_NEAR(s.run.dt, lim.contact_time / kStepsPerContact, 1e-4 * s.run.dt);
+  EXPECT_NEAR(s.run.dt, lim.contact_time / kStepsPerContact, 1e-3 * s.run.dt);  // 4 digits
   EXPECT_LE(s.run.dt, lim.recommended);  // rounded down, never above the accurate range
   EXPECT_EQ(s.json["run"]["dt"].get<double>(), s.run.dt);
-  EXPECT_NE(s.json["run"]["dt_rule"].get<std::string>().find("contact_time/50"), std::string::npos);
+  EXPECT_NE(s.json["run"]["dt_rule"].get<std::string>().find("contact_time/100"), std::string::npos);
   EXPECT_TRUE(scene_warnings(s).empty());
   // The contact time scales as sqrt(m/k): a stiffer contact gets a proportionally smaller step.
   doc["contact"]["stiffness"] = 100.0;

@@ -96,7 +96,7 @@ double chosen_time_step(const Scene& s) {
     else
       dt = std::min(dt, kExplicitLubricationMargin * explicit_lubrication_time_step_limit(s));
   }
-  // Rounded down to 4 significant digits, as the decimal a reader sees (0.09311 for k = 1).
+  // Rounded down to 4 significant digits, as the decimal a reader sees (0.04655 for k = 1).
   const double p = std::pow(10.0, std::floor(std::log10(dt)) - 3);
   std::ostringstream o;
   o << std::setprecision(4) << std::floor(dt / p * (1 + 1e-12)) * p;

@@ -111,10 +111,10 @@ struct TimeStepLimits {
   double critical;      // explicit integration is unstable above this
   double recommended;   // the largest accurate dt: contact_time / kStepsPerContact
 };
-// The default time step is contact_time / kStepsPerContact: the largest dt whose bias on mu and
-// phi stayed below the error bar of a 30-realisation x 10-strain ensemble at every point of the
-// time-step study (results/timestep, docs/timestep.md).
-inline constexpr double kStepsPerContact = 50.0;
+// The default time step is contact_time / kStepsPerContact: at t_c/50 the time-step study
+// (results/timestep, docs/timestep.md) found phi biased at the paper's Fig. 2 point (Sigma_yy =
+// 1.6e-3, gdot_d = 1e-5) against dt = t_c/93; t_c/100 is the largest dt it has no evidence against.
+inline constexpr double kStepsPerContact = 100.0;
 TimeStepLimits contact_time_step_limits(const Scene& scene);
 TimeStepLimits contact_time_step_limits(double min_radius, double density, double stiffness, double restitution,
                                         double tangential_stiffness_ratio);

@@ -125,7 +125,7 @@ TEST(CampaignSpec, AnOmittedTimeStepIsTheChosenOneInTheJobsIdentity) {
   chosen["base_scene"]["run"].erase("dt");
   const std::vector<Job> jc = expand(parse_campaign(chosen));
   const double dt = jc.at(0).scene["run"]["dt"].get<double>();
-  EXPECT_NEAR(dt, contact_time_step_limits(1.0, 1.0, 1.0, 0.5, 2.0 / 7.0).contact_time / kStepsPerContact, 1e-4 * dt);
+  EXPECT_NEAR(dt, contact_time_step_limits(1.0, 1.0, 1.0, 0.5, 2.0 / 7.0).contact_time / kStepsPerContact, 1e-3 * dt);
   EXPECT_TRUE(jc.at(0).scene["run"].contains("dt_rule"));
   nlohmann::json given = tiny_campaign("dt");
   given["base_scene"]["run"]["dt"] = dt;
