@@ -175,17 +175,25 @@ def table(args):
         lines.append("| target | | | 30 x 10 | " + " | ".join(f"{target[q]:.2g}" for q in QUANTITIES) + " | | | |")
         if len(dts) >= 3:
             lines.append("")
-            lines.append(f"Linear fit over all dts (bias(dt) = c dt), its value at the default dt = {ddt:g} "
-                         "and that bias in units of the target:\n")
-            lines.append("| quantity | c (per unit dt) | bias at default dt | / target |")
-            lines.append("|---|---|---|---|")
+            lines.append(f"Linear fit over all dts, value(dt) = value(0) + c dt: the bias c dt against dt -> 0 at the "
+                         f"default dt = {ddt:g} and at the paper's 0.01, in units of the target:\n")
+            lines.append("| quantity | c (per unit dt) | c / its error | bias at default dt | / target | bias at dt = 0.01 | / target |")
+            lines.append("|---|---|---|---|---|---|---|")
             for q in QUANTITIES:
                 xs, ys, es = series[q]
+                if max(ys) - min(ys) <= 1e-12 * max(1.0, abs(max(ys))):
+                    continue  # imposed (phi at fixed volume)
                 a, c, sa, sc = linear_fit(xs, ys, es)
-                b, be = c * (ddt - ref_dt), sc * (ddt - ref_dt)
-                lines.append(f"| {q} | {c:+.3g} ± {sc:.2g} | {b:+.2g} ± {be:.2g} | {b / target[q]:+.2f} ± {be / target[q]:.2f} |")
+                b, be = c * ddt, sc * ddt
+                lines.append(f"| {q} | {c:+.3g} ± {sc:.2g} | {c / sc:+.1f} | {b:+.2g} ± {be:.2g} | {b / target[q]:+.2f} ± {be / target[q]:.2f} | "
+                             f"{c * 0.01:+.2g} ± {sc * 0.01:.2g} | {c * 0.01 / target[q]:+.2f} |")
                 fits.append({"point": label, "quantity": q, "c": c, "c_err": sc, "bias_at_default": b,
                              "bias_at_default_err": be, "target": target[q]})
+    if fits:
+        with open(os.path.join(OUT, "fits.csv"), "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=list(fits[0]))
+            w.writeheader()
+            w.writerows(fits)
     # Fixed volume: P(Sigma_xy) from the stored time series.
     hist_lines = []
     for key in points:
