@@ -15,7 +15,7 @@ standard error x sqrt(measured strain)). The CPU to reach a relative error e is 
 ratio of those is the headline: LAMMPS CPU / grains CPU at equal error, for Sigma_xy (fixed
 volume) or mu (fixed Sigma_yy), beside the plain per-strain ratio.
 
-  bench/cost_per_strain.py [--out DIR] [--build DIR] [--strain 3] [--all]
+  bench/cost_per_strain.py [--out DIR] [--build DIR] [--strain 3] [--all] [--reuse]
 Writes OUT/cost_per_strain.json and prints a Markdown table. Python 3 standard library only."""
 import argparse, json, math, os, re, shutil, subprocess, sys, time
 
@@ -44,11 +44,12 @@ def cpu_of(cmd, cwd=None):
 
 def grains_run(a, name, s, quantity):
     d = os.path.join(a.out, name)
-    shutil.rmtree(d, ignore_errors=True)
-    os.makedirs(d)
-    path = os.path.join(d, "scene.in.json")
-    json.dump(s, open(path, "w"))
-    cpu_of(["taskset", "-c", "0", os.path.join(a.build, "app", "grains"), "run", path, "-q", "-o", d])
+    if not (a.reuse and os.path.exists(os.path.join(d, "summary.json"))):
+        shutil.rmtree(d, ignore_errors=True)
+        os.makedirs(d)
+        path = os.path.join(d, "scene.in.json")
+        json.dump(s, open(path, "w"))
+        cpu_of(["taskset", "-c", "0", os.path.join(a.build, "app", "grains"), "run", path, "-q", "-o", d])
     sm = json.load(open(os.path.join(d, "summary.json")))
     shear_cpu = sm["cpu_seconds"] - sm["prepare_wall_seconds"]
     q = sm[quantity]
@@ -96,8 +97,11 @@ def loop_times(text):
 
 def lammps_fixed_volume(a, lmp, strain):
     d = os.path.join(a.out, "lammps")
-    out, _ = cpu_of(["taskset", "-c", "0", lmp, "-in", "in.shear", "-var", "phi", "0.60", "-var", "gdot", "1e-3",
-                     "-var", "strain", str(1.0 + strain), "-var", "tag", "p060cps", "-log", "log.p060cps"], cwd=d)
+    if a.reuse and os.path.exists(os.path.join(d, "log.p060cps")):
+        out = open(os.path.join(d, "log.p060cps")).read()
+    else:
+        out, _ = cpu_of(["taskset", "-c", "0", lmp, "-in", "in.shear", "-var", "phi", "0.60", "-var", "gdot", "1e-3",
+                         "-var", "strain", str(1.0 + strain), "-var", "tag", "p060cps", "-log", "log.p060cps"], cwd=d)
     shear_seconds = loop_times(out)[-1]  # the last run is the shear (the earlier ones compress)
     x, span = lammps_series(os.path.join(d, "stress_p060cps.dat"), "Sxy", 1.0)
     m = sum(x) / len(x)
@@ -127,6 +131,7 @@ def main():
     ap.add_argument("--lammps", default=os.path.join(REPO, "..", "shared", "lammps"))
     ap.add_argument("--strain", type=float, default=3.0, help="measured strain after a 1-strain transient")
     ap.add_argument("--all", action="store_true", help="also fixed Sigma_yy = 1.6e-3 at gdot_d = 1e-4 (LAMMPS: ~10 min a strain unit)")
+    ap.add_argument("--reuse", action="store_true", help="take the runs already in OUT instead of running them again")
     ap.add_argument("--lammps-gain", type=float, default=0.1, help="alpha of in.pcontrol (the paper's 0.1)")
     a = ap.parse_args()
     os.makedirs(os.path.join(a.out, "lammps"), exist_ok=True)
@@ -154,6 +159,7 @@ def main():
         ref = [r for r in runs if r["code"] == "lammps"][0]
         for r in runs:
             r["cpu_to_1pc"] = r["cpu_per_strain"] * (r["unit_strain_error"] / 0.01) ** 2
+        for r in runs:
             r["ratio_per_strain"] = ref["cpu_per_strain"] / r["cpu_per_strain"]
             r["ratio_equal_error"] = ref["cpu_to_1pc"] / r["cpu_to_1pc"]
             r["case"], r["quantity"] = case, q
