@@ -111,9 +111,9 @@ struct TimeStepLimits {
   double critical;      // explicit integration is unstable above this
   double recommended;   // the largest accurate dt: contact_time / kStepsPerContact
 };
-// The default time step is contact_time / kStepsPerContact: at t_c/50 the time-step study
-// (results/timestep, docs/timestep.md) found phi biased at the paper's Fig. 2 point (Sigma_yy =
-// 1.6e-3, gdot_d = 1e-5) against dt = t_c/93; t_c/100 is the largest dt it has no evidence against.
+// The default time step is contact_time / kStepsPerContact: the time-step study (results/timestep,
+// docs/timestep.md) found mu flat up to t_c/12 and phi at fixed Sigma_yy falling slightly with dt
+// (at most 2.5 sigma); at t_c/100 the extrapolated phi bias is 0.5-2 ensemble error bars.
 inline constexpr double kStepsPerContact = 100.0;
 TimeStepLimits contact_time_step_limits(const Scene& scene);
 TimeStepLimits contact_time_step_limits(double min_radius, double density, double stiffness, double restitution,
