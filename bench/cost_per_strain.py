@@ -92,7 +92,8 @@ def loop_times(text):
     that a busy machine does not count against LAMMPS."""
     loops = [float(x) for x in re.findall(r"Loop time of ([0-9.eE+-]+) on", text)]
     use = [float(x) / 100 for x in re.findall(r"([0-9.]+)% CPU use", text)]
-    return [t * (u if k < len(use) else 1.0) for k, (t, u) in enumerate(zip(loops, use + [1.0] * len(loops)))]
+    use += [1.0] * (len(loops) - len(use))
+    return [t * u for t, u in zip(loops, use)]
 
 
 def lammps_fixed_volume(a, lmp, strain):

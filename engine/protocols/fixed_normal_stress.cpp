@@ -13,8 +13,8 @@ long FixedNormalStress::default_control_every(double dt, double contact_time, do
 
 void FixedNormalStress::start(LeesEdwardsBox& box) { box.shear_rate = p_.shear_rate; }
 
-double FixedNormalStress::volume_change(double e, double ratio, double strain, double dt) const {
-  if (p_.law == Law::Paper) return (startup_ ? p_.startup_gain : p_.gain) * dt * e;  // absolute dV
+double FixedNormalStress::volume_change(double e, double ratio, double strain, double dt, double volume) const {
+  if (p_.law == Law::Paper) return (startup_ ? p_.startup_gain : p_.gain) * dt * e / volume;
   if (startup_) {
     // ln(Sigma/SP), bounded to +-ln 10: a start far above or below the set point moves the
     // volume at the same pace either way.
@@ -24,7 +24,7 @@ double FixedNormalStress::volume_change(double e, double ratio, double strain, d
   return p_.gain_per_strain * e * strain;
 }
 
-void FixedNormalStress::end_startup_block(double e, double strain) {
+void FixedNormalStress::count_startup_action(double e, double strain) {
   block_sum_ += e;
   block_strain_ += strain;
   if (++block_actions_ >= kStartupBlockActions && block_strain_ >= kStartupBlockStrain) {
@@ -56,10 +56,9 @@ void FixedNormalStress::update(ParticleState& p, LeesEdwardsBox& box, const Stre
   const double e = ratio - 1.0;
   held_.add(e);
   // The phase test first (the action that ends the start-up already uses the measuring law).
-  if (startup_) end_startup_block(e, strain);
+  if (startup_) count_startup_action(e, strain);
   const double v = box.volume();
-  double rel = volume_change(e, ratio, strain, steps * dt);  // relative (the cap is symmetric in it)
-  if (p_.law == Law::Paper) rel /= v;
+  double rel = volume_change(e, ratio, strain, steps * dt, v);  // the cap is symmetric in it
   const double cap = p_.max_relative_volume_step;
   if (std::fabs(rel) > cap) {
     rel = std::copysign(cap, rel);

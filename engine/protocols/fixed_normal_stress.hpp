@@ -67,9 +67,10 @@ class FixedNormalStress final : public Protocol {
 
  private:
   bool acts_this_step() const { return steps_since_action_ + 1 >= p_.control_every; }
-  // Relative change of the volume for this action, before the cap.
-  double volume_change(double relative_error, double ratio, double strain, double dt) const;
-  void end_startup_block(double relative_error, double strain);
+  // Relative change of the volume for this action (over strain, dt since the last), before the cap.
+  double volume_change(double relative_error, double ratio, double strain, double dt, double volume) const;
+  // Start-up: adds an action to the current block and ends the phase when the blocks have settled.
+  void count_startup_action(double relative_error, double strain);
 
   Params p_;
   bool startup_ = true;
