@@ -12,6 +12,7 @@
 #include "campaign/cost_model.hpp"
 #include "campaign/query.hpp"
 #include "campaign/scheduler.hpp"
+#include "campaign/slurm.hpp"
 #include "campaign/status.hpp"
 #include "campaign/store.hpp"
 #include "campaign/text_table.hpp"
@@ -31,6 +32,11 @@ struct CampaignArgs {
   bool quiet = false;
   std::string format = "table";
   bool ids_only = false;
+  // submit
+  bool slurm = false, dry_run = false;
+  std::string partition, time_limit, account, grains;
+  std::vector<std::string> sbatch_args;
+  int jobs_per_task = 1, cpus_per_task = 0, max_running = 0, signal_seconds = 300;
 };
 
 struct QueryArgs {
@@ -83,6 +89,70 @@ int campaign_run(const CampaignArgs& a) {
     std::cout << "failures and their errors: grains campaign status " << a.path << "\n";
   if (done > 0) std::cout << "results: grains query " << db << " --ensemble\n";
   return r.exit_code();
+}
+
+int campaign_submit(const CampaignArgs& a) {
+  if (!a.slurm) throw InputError("campaign submit: name the cluster's scheduler: --slurm (the only one so far)");
+  const CampaignSpec spec = load_campaign_file(a.path);
+  const std::vector<Job> jobs = expand(spec);
+  SlurmOptions o;
+  o.partition = a.partition;
+  o.account = a.account;
+  o.time_limit = a.time_limit;
+  o.sbatch_args = a.sbatch_args;
+  o.jobs_per_task = a.jobs_per_task;
+  o.threads_per_job = a.cpus_per_task > 0 ? a.cpus_per_task : spec.resources.threads_per_job;
+  o.max_running = a.max_running;
+  o.signal_seconds = a.signal_seconds;
+  o.checkpoint_minutes = spec.resources.checkpoint_minutes;
+  o.max_attempts = a.max_attempts > 0 ? a.max_attempts : 3;
+  o.executable = a.grains.empty() ? current_executable() : std::filesystem::absolute(a.grains).string();
+  o.dry_run = a.dry_run;
+  if (!a.time_limit.empty()) slurm_time_seconds(a.time_limit);  // the form, before anything is written
+  const std::string db = a.db.empty() ? spec.database_path() : a.db;
+  Store store(db, Store::Access::Write);
+  const RegisterReport reg = store.register_campaign(spec, jobs);
+  const SubmitReport r = submit_to_slurm(store, spec, o, std::cerr);
+  const CollectReport& c = r.collected;
+  if (c.done + c.failed + c.interrupted + c.refused_checkpoints > 0)
+    std::cout << "collected first: " << c.done << " done, " << c.failed << " failed, " << c.interrupted
+              << " interrupted (to resume)\n";
+  if (a.dry_run) {
+    for (const std::string& f : r.scripts) {
+      std::ifstream in(f);
+      std::cout << in.rdbuf();
+    }
+    std::cout << "dry run: " << r.jobs << " jobs in " << r.tasks << " array tasks, script "
+              << (r.scripts.empty() ? std::string("(none)") : r.scripts.front())
+              << "; nothing submitted or claimed (submitting it by hand would run jobs the store does not know are running)\n";
+    return 0;
+  }
+  if (r.jobs == 0) {
+    std::cout << "campaign " << spec.name << ": nothing to submit (" << reg.jobs << " jobs";
+    if (c.queued + c.running) std::cout << ", " << c.queued << " queued and " << c.running << " running on SLURM";
+    std::cout << "; grains campaign status " << a.path << ")\n";
+    return 0;
+  }
+  std::cout << "campaign " << spec.name << ": submitted " << r.jobs << " jobs in " << r.tasks << " array task" << (r.tasks == 1 ? "" : "s") << " as SLURM job";
+  for (long id : r.array_job_ids) std::cout << " " << id;
+  std::cout << " (" << r.scripts.front() << (r.scripts.size() > 1 ? ", ..." : "") << ")\n"
+            << "then: grains campaign collect " << a.path << " (ingests finished jobs; run it as often as you like)\n";
+  return 0;
+}
+
+int campaign_collect(const CampaignArgs& a) {
+  const CampaignSpec spec = load_campaign_file(a.path);
+  const std::string db = a.db.empty() ? spec.database_path() : a.db;
+  existing_store(db, "grains campaign submit " + a.path + " creates it");
+  Store store(db, Store::Access::Write);
+  if (!store.campaign_spec(spec.name)) throw InputError("campaign " + spec.name + " is not in " + db + " (submit it first)");
+  const CollectReport c = collect_from_slurm(store, spec, &std::cerr);
+  const StateCounts n = store.counts(spec.name);
+  std::cout << "campaign " << spec.name << ": collected " << c.done << " done, " << c.failed << " failed, "
+            << c.interrupted << " interrupted (the next submit resumes them), " << c.refused_checkpoints
+            << " checkpoints refused; still on SLURM: " << c.queued << " queued, " << c.running << " running; store: "
+            << n.get(job_state::done) << "/" << n.total << " done\n";
+  return 0;
 }
 
 int campaign_status(const CampaignArgs& a) {
@@ -275,6 +345,38 @@ void add_campaign_commands(CLI::App& app, Action& action) {
       ->check(CLI::Range(1, 100));
   run->add_flag("--quiet,-q", args->quiet, "no progress lines");
   run->callback([&action, args] { action = [args] { return campaign_run(*args); }; });
+
+  CLI::App* submit = campaign->add_subcommand(
+      "submit", "submit a campaign's unfinished jobs to a cluster as a SLURM job array (docs/cluster.md); again: only what is unfinished");
+  submit->add_option("campaign", args->path, "campaign JSON file (schemas/campaign.schema.json)")->required();
+  submit->add_flag("--slurm", args->slurm, "submit with sbatch (required: the only cluster scheduler so far)");
+  submit->add_option("--db", args->db, "SQLite store (default: the campaign's store.path or results/<name>.sqlite)");
+  submit->add_option("--partition,-p", args->partition, "sbatch --partition");
+  submit->add_option("--time", args->time_limit, "sbatch --time per array task: MM, MM:SS, HH:MM:SS, D-HH, D-HH:MM or D-HH:MM:SS");
+  submit->add_option("--account,-A", args->account, "sbatch --account");
+  submit->add_option("--jobs-per-task,-k", args->jobs_per_task, "jobs each array task runs one after the other (default 1)")
+      ->check(CLI::Range(1, 1000000));
+  submit->add_option("--cpus-per-task,-c", args->cpus_per_task, "threads of each job, sbatch --cpus-per-task (default: campaign resources, else 1)")
+      ->check(CLI::Range(1, 1024));
+  submit->add_option("--max-running", args->max_running, "at most this many array tasks at once (sbatch --array=...%N)")
+      ->check(CLI::Range(1, 1000000));
+  submit->add_option("--signal-seconds", args->signal_seconds,
+                     "SIGTERM this long before the time limit, so runs checkpoint (sbatch --signal=B:TERM@S; default 300)")
+      ->check(CLI::Range(10, 86400));
+  submit->add_option("--max-attempts", args->max_attempts, "a job that failed this many times is not submitted again (default 3)")
+      ->check(CLI::Range(1, 100));
+  submit->add_option("--sbatch-arg", args->sbatch_args, "one more sbatch option for the script, e.g. --sbatch-arg=--mem=2G (repeat)")
+      ->allow_extra_args(false);
+  submit->add_option("--grains", args->grains, "the grains executable as the compute nodes see it (default: this one)");
+  submit->add_flag("--dry-run", args->dry_run, "write and print the batch script; submit and claim nothing");
+  submit->callback([&action, args] { action = [args] { return campaign_submit(*args); }; });
+
+  CLI::App* collect = campaign->add_subcommand(
+      "collect", "ingest what a campaign's SLURM tasks left: finished jobs into the store, failures with their errors, "
+                 "interrupted runs back to pending (idempotent)");
+  collect->add_option("campaign", args->path, "campaign JSON file")->required();
+  collect->add_option("--db", args->db, "SQLite store (default: the campaign's store.path or results/<name>.sqlite)");
+  collect->callback([&action, args] { action = [args] { return campaign_collect(*args); }; });
 
   CLI::App* status = campaign->add_subcommand("status", "job counts per state, running jobs and failures with their errors");
   status->add_option("campaign_or_db", args->path, "campaign JSON file or its SQLite store")->required();

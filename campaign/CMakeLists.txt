@@ -9,7 +9,9 @@ add_library(grains_campaign
   job_outputs.cpp
   process_identity.cpp
   job_process.cpp
+  job_directory.cpp
   scheduler.cpp
+  slurm.cpp
   text_table.cpp
   query.cpp
   status.cpp

@@ -20,6 +20,7 @@ inline constexpr const char* progress = "progress.json";
 inline constexpr const char* stderr_log = "stderr.log";
 inline constexpr const char* stdout_log = "stdout.log";
 inline constexpr const char* lock = "lock";
+inline constexpr const char* exit_status = "exit_status";  // a SLURM task's record of the run's exit status
 }  // namespace job_files
 
 // summary.json parsed, or nullopt when there is none. Throws std::runtime_error when it

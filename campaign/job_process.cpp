@@ -3,6 +3,7 @@
 #include "core/error.hpp"
 
 #include <fcntl.h>
+#include <poll.h>
 #include <signal.h>
 #include <sys/file.h>
 #include <sys/wait.h>
@@ -138,6 +139,74 @@ std::string current_executable() {
   const ssize_t n = ::readlink("/proc/self/exe", buf, sizeof buf - 1);
   if (n <= 0) throw std::runtime_error("cannot read /proc/self/exe");
   return std::string(buf, static_cast<std::size_t>(n));
+}
+
+}  // namespace grains::campaign
+
+namespace grains::campaign {
+
+CommandResult run_command(const std::vector<std::string>& argv_in) {
+  if (argv_in.empty()) throw std::runtime_error("run_command: no command");
+  int out_fd[2], err_fd[2];
+  if (::pipe2(out_fd, O_CLOEXEC) != 0) throw std::runtime_error("pipe failed");
+  if (::pipe2(err_fd, O_CLOEXEC) != 0) {
+    ::close(out_fd[0]);
+    ::close(out_fd[1]);
+    throw std::runtime_error("pipe failed");
+  }
+  std::vector<std::string> argv_text = argv_in;
+  std::vector<char*> argv;
+  for (std::string& a : argv_text) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  const pid_t pid = ::fork();
+  if (pid < 0) {
+    for (int fd : {out_fd[0], out_fd[1], err_fd[0], err_fd[1]}) ::close(fd);
+    throw std::runtime_error("fork failed");
+  }
+  if (pid == 0) {
+    sigset_t none;
+    sigemptyset(&none);
+    sigprocmask(SIG_SETMASK, &none, nullptr);
+    const int in = ::open("/dev/null", O_RDONLY);
+    if (in >= 0) ::dup2(in, 0);
+    ::dup2(out_fd[1], 1);
+    ::dup2(err_fd[1], 2);
+    ::execvp(argv[0], argv.data());
+    ::_exit(127);
+  }
+  ::close(out_fd[1]);
+  ::close(err_fd[1]);
+  CommandResult r;
+  pollfd fds[2] = {{out_fd[0], POLLIN, 0}, {err_fd[0], POLLIN, 0}};
+  std::string* sinks[2] = {&r.out, &r.err};
+  int open_fds = 2;
+  char buf[4096];
+  while (open_fds > 0) {
+    if (::poll(fds, 2, -1) < 0) {
+      if (errno == EINTR) continue;
+      break;
+    }
+    for (int k = 0; k < 2; ++k) {
+      if (fds[k].fd < 0 || !(fds[k].revents & (POLLIN | POLLHUP | POLLERR))) continue;
+      const ssize_t n = ::read(fds[k].fd, buf, sizeof buf);
+      if (n > 0) {
+        sinks[k]->append(buf, static_cast<std::size_t>(n));
+      } else if (n == 0 || errno != EINTR) {
+        ::close(fds[k].fd);
+        fds[k].fd = -1;
+        --open_fds;
+      }
+    }
+  }
+  for (auto& f : fds)
+    if (f.fd >= 0) ::close(f.fd);
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  r.status = decode_wait_status(status);
+  if (r.status.exited() && r.status.code == 127 && r.err.empty())
+    throw std::runtime_error(argv_in[0] + ": command not found (is it installed and in PATH?)");
+  return r;
 }
 
 }  // namespace grains::campaign

@@ -57,3 +57,17 @@ std::string capture_output(const std::string& executable, const std::vector<std:
 std::string current_executable();
 
 }  // namespace grains::campaign
+
+namespace grains::campaign {
+
+// A command run to its end: its exit status and what it wrote to stdout and stderr.
+struct CommandResult {
+  ExitStatus status;
+  std::string out, err;
+  bool ok() const { return status.exited() && status.code == 0; }
+};
+// Runs argv[0] (searched in PATH) with stdin from /dev/null; throws std::runtime_error when it
+// cannot be started (exit 127: not found).
+CommandResult run_command(const std::vector<std::string>& argv);
+
+}  // namespace grains::campaign

@@ -15,6 +15,7 @@
 #include <iostream>
 #include <sstream>
 
+#include "campaign/job_directory.hpp"
 #include "campaign/job_identity.hpp"
 #include "core/duration_text.hpp"
 #include "core/error.hpp"
@@ -114,31 +115,8 @@ Scheduler::~Scheduler() {
 std::ostream& Scheduler::log() const { return opt_.log ? *opt_.log : std::cerr; }
 
 bool Scheduler::ingest_if_complete(const ClaimedJob& job, const std::string& dir, std::string& why_not) {
-  std::optional<nlohmann::json> summary;
-  try {
-    summary = read_summary(dir);
-  } catch (const std::exception& e) {
-    why_not = e.what();
-    return false;
-  }
-  if (!summary) {
-    why_not = "no summary.json";
-    return false;
-  }
-  if (summary->contains("scene") && (*summary)["scene"].is_object()) {
-    nlohmann::json scene = (*summary)["scene"];
-    normalize_scene(scene);
-    const std::string id = job_id(scene);
-    if (id != job.id) {
-      why_not = "summary.json is for another scene (job " + id + ")";
-      return false;
-    }
-  }
-  const Timeseries ts = opt_.timeseries_mode == "none" ? Timeseries{} : read_timeseries(dir + "/" + job_files::timeseries);
-  if (!store_.finish_done(job, owner_, *summary, ts, opt_.timeseries_mode)) {
-    why_not = "the job is no longer held by this campaign process";
-    return false;
-  }
+  (void)dir;  // the store's job directory
+  if (!ingest_job_directory(store_, job, owner_, opt_.timeseries_mode, why_not)) return false;
   unfinished_.erase(job.id);
   return true;
 }
@@ -148,8 +126,7 @@ Scheduler::Start Scheduler::start_job(const JobRow& row) {
   fs::create_directories(dir);
   std::optional<DirectoryLock> lock = DirectoryLock::try_acquire(dir + "/" + job_files::lock);
   if (!lock) return Start::Busy;  // a run of it is still exiting (or someone else's is running)
-  const bool resume = features_.resume && fs::exists(dir + "/" + job_files::checkpoint) &&
-                      fs::exists(dir + "/" + job_files::scene);
+  const bool resume = features_.resume && can_resume(dir);
   const std::optional<ClaimedJob> claimed = store_.claim(row.id, owner_, opt_.max_attempts, resume);
   if (!claimed) return Start::Skipped;
 
@@ -159,12 +136,7 @@ Scheduler::Start Scheduler::start_job(const JobRow& row) {
     ++report_.recovered;
     return Start::Ingested;
   }
-  if (!resume) {
-    std::error_code ignored;  // what cannot be removed makes the run fail, with its error kept
-    for (const char* f : {job_files::summary, job_files::timeseries, job_files::checkpoint, job_files::progress})
-      fs::remove(dir + "/" + f, ignored);
-    write_file_atomically(dir + "/" + job_files::scene, runnable_scene(store_.job_scene(row.id), opt_.threads_per_job).dump(2) + "\n");
-  }
+  prepare_job_directory(store_, row.id, opt_.threads_per_job, resume);
 
   ChildSpec child;
   child.executable = opt_.executable;

@@ -1,7 +1,11 @@
 #include "campaign/status.hpp"
 
+#include <algorithm>
+#include <cstdlib>
+#include <set>
 #include <sstream>
 
+#include "campaign/slurm.hpp"
 #include "campaign/text_table.hpp"
 
 namespace grains::campaign {
@@ -43,9 +47,47 @@ std::string status_report(Store& store, const std::optional<CampaignSpec>& spec,
         << " for it (grains campaign run updates the list)\n";
   }
 
-  // Running jobs and whether their campaign process is still there.
+  // Running jobs and whether their campaign process (or SLURM task) is still there.
   std::size_t listed = 0;
   const std::vector<HeldJob> held = store.held_jobs();
+  std::optional<std::map<std::pair<long, int>, std::string>> queue, accounting;
+  std::string queue_error;
+  std::map<std::string, int> slurm_states;
+  if (std::any_of(held.begin(), held.end(), [](const HeldJob& h) { return is_slurm_owner(h.owner); })) {
+    try {
+      queue = slurm_queue();
+    } catch (const std::exception& e) {
+      queue_error = e.what();
+    }
+    std::set<long> arrays;
+    for (const HeldJob& h : held)
+      if (is_slurm_owner(h.owner)) arrays.insert(h.owner.pid);
+    accounting = slurm_accounting(std::vector<long>(arrays.begin(), arrays.end()));
+  }
+  auto slurm_state = [&](const HeldJob& h) -> std::string {
+    const std::pair<long, int> key{h.owner.pid, std::atoi(h.owner.start.c_str())};
+    if (queue) {
+      const auto q = queue->find(key);
+      if (q != queue->end()) return q->second;
+    }
+    if (accounting) {
+      const auto a = accounting->find(key);
+      if (a != accounting->end()) return a->second + ", not collected";
+    }
+    return queue ? "ended, not collected" : "squeue unavailable";
+  };
+  for (const HeldJob& h : held)
+    if (is_slurm_owner(h.owner)) ++slurm_states[slurm_state(h)];
+  if (!slurm_states.empty()) {
+    o << "on SLURM:";
+    const char* sep = " ";
+    for (const auto& [state, n] : slurm_states) {
+      o << sep << n << " " << state;
+      sep = ", ";
+    }
+    o << " (grains campaign collect ingests the ended ones)\n";
+    if (!queue_error.empty()) o << "  " << queue_error << "\n";
+  }
   if (!held.empty()) o << "running:\n";
   for (const HeldJob& h : held) {
     if (listed++ == max_listed) {
@@ -54,6 +96,11 @@ std::string status_report(Store& store, const std::optional<CampaignSpec>& spec,
     }
     const std::optional<JobRow> row = store.job(h.id);
     const Liveness lv = liveness(h.owner);
+    if (is_slurm_owner(h.owner)) {
+      o << "  " << h.id.substr(0, 12) << "  " << (row ? point_text(*row) : "") << "  SLURM task "
+        << h.owner.host.substr(6) << " (" << slurm_state(h) << ")\n";
+      continue;
+    }
     o << "  " << h.id.substr(0, 12) << "  " << (row ? point_text(*row) : "") << "  campaign process " << h.owner.pid
       << " on " << h.owner.host
       << (lv == Liveness::Alive  ? " (running)"

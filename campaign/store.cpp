@@ -439,7 +439,8 @@ bool Store::finish_failed(const ClaimedJob& job, const ProcessIdentity& owner, i
   return true;
 }
 
-bool Store::finish_interrupted(const ClaimedJob& job, const ProcessIdentity& owner, int exit_code) {
+bool Store::finish_interrupted(const ClaimedJob& job, const ProcessIdentity& owner, std::optional<int> exit_code,
+                               const std::string& note) {
   const double now = unix_time();
   Transaction tx(db_);
   Statement upd = db_.prepare(
@@ -447,9 +448,72 @@ bool Store::finish_interrupted(const ClaimedJob& job, const ProcessIdentity& own
       std::string(kHeldBy));
   upd.bind(1, job.id).bind(2, owner.host).bind(3, owner.pid).bind(4, owner.start).run();
   if (db_.changes() != 1) return false;
-  end_run(db_, job, "interrupted", exit_code, "", now);
+  end_run(db_, job, "interrupted", exit_code, note, now);
   tx.commit();
   return true;
+}
+
+std::optional<ClaimedJob> Store::open_run(const std::string& id, bool* resumed) {
+  Statement st = db_.prepare(
+      "SELECT run, resumed FROM job_runs WHERE job_id = ? AND outcome = 'running' ORDER BY run DESC LIMIT 1");
+  st.bind(1, id);
+  if (!st.step()) return std::nullopt;
+  if (resumed) *resumed = st.integer(1) != 0;
+  return ClaimedJob{id, static_cast<int>(st.integer(0))};
+}
+
+long Store::new_submission(const std::string& campaign, std::size_t tasks, std::size_t jobs, const std::string& script) {
+  Transaction tx(db_);
+  db_.prepare("INSERT INTO slurm_submissions(campaign, tasks, jobs, script, submitted_at) VALUES (?, ?, ?, ?, ?)")
+      .bind(1, campaign)
+      .bind(2, static_cast<std::int64_t>(tasks))
+      .bind(3, static_cast<std::int64_t>(jobs))
+      .bind(4, script)
+      .bind(5, unix_time())
+      .run();
+  const long id = static_cast<long>(db_.scalar_integer("SELECT last_insert_rowid()"));
+  tx.commit();
+  return id;
+}
+
+void Store::claim_for_submission(long submission, long array_job_id, const std::vector<TaskJob>& jobs, int max_attempts,
+                                 ProcessIdentity (*owner_of)(long, int)) {
+  const double now = unix_time();
+  Transaction tx(db_);
+  db_.prepare("UPDATE slurm_submissions SET array_job_id = ?, submitted_at = ? WHERE submission = ?")
+      .bind(1, static_cast<std::int64_t>(array_job_id))
+      .bind(2, now)
+      .bind(3, static_cast<std::int64_t>(submission))
+      .run();
+  Statement claim = db_.prepare(
+      "UPDATE jobs SET state = 'running', owner_host = ?1, owner_pid = ?2, owner_start = ?3, child_pid = NULL, "
+      "started_at = coalesce(started_at, ?4), host = ?1 "
+      "WHERE job_id = ?5 AND (state = 'pending' OR (state = 'failed' AND attempts < ?6))");
+  Statement next = db_.prepare("SELECT coalesce(max(run), 0) + 1 FROM job_runs WHERE job_id = ?");
+  Statement run = db_.prepare(
+      "INSERT INTO job_runs(job_id, run, resumed, host, runner_pid, started_at, outcome) VALUES (?, ?, ?, ?, ?, ?, 'running')");
+  Statement task = db_.prepare("INSERT INTO slurm_tasks(submission, job_id, task) VALUES (?, ?, ?)");
+  for (const TaskJob& j : jobs) {
+    const ProcessIdentity owner = owner_of(array_job_id, j.task);
+    claim.bind(1, owner.host).bind(2, owner.pid).bind(3, owner.start).bind(4, now).bind(5, j.id).bind(6, max_attempts).run();
+    if (db_.changes() != 1)
+      throw std::runtime_error("job " + j.id + " is no longer pending in " + path_ + " (another campaign process took it)");
+    next.bind(1, j.id);
+    next.step();
+    const std::int64_t n = next.integer(0);
+    next.reset();
+    run.bind(1, j.id).bind(2, n).bind(3, static_cast<std::int64_t>(j.resumed)).bind(4, owner.host).bind(5, owner.pid)
+        .bind(6, now).run();
+    task.bind(1, static_cast<std::int64_t>(submission)).bind(2, j.id).bind(3, j.task).run();
+  }
+  tx.commit();
+}
+
+void Store::drop_submission(long submission) {
+  Transaction tx(db_);
+  db_.prepare("DELETE FROM slurm_tasks WHERE submission = ?").bind(1, static_cast<std::int64_t>(submission)).run();
+  db_.prepare("DELETE FROM slurm_submissions WHERE submission = ?").bind(1, static_cast<std::int64_t>(submission)).run();
+  tx.commit();
 }
 
 std::vector<HeldJob> Store::held_jobs() {

@@ -100,7 +100,8 @@ class Store {
   bool finish_done(const ClaimedJob& job, const ProcessIdentity& owner, const nlohmann::json& summary,
                    const Timeseries& timeseries, const std::string& timeseries_mode);
   bool finish_failed(const ClaimedJob& job, const ProcessIdentity& owner, int exit_code, const std::string& error);
-  bool finish_interrupted(const ClaimedJob& job, const ProcessIdentity& owner, int exit_code);
+  bool finish_interrupted(const ClaimedJob& job, const ProcessIdentity& owner, std::optional<int> exit_code,
+                          const std::string& note = "");
 
   // Jobs in state running (any campaign), for stale-claim recovery.
   std::vector<HeldJob> held_jobs();
@@ -110,6 +111,23 @@ class Store {
   // Back to pending without counting an attempt (the run is marked `outcome`).
   void release(const ClaimedJob& job, const ProcessIdentity& owner, const std::string& outcome,
                std::optional<int> exit_code = std::nullopt);
+
+  // The open run of a job in state running (its job_runs row), and whether it resumed.
+  std::optional<ClaimedJob> open_run(const std::string& id, bool* resumed = nullptr);
+
+  // SLURM submissions (campaign/slurm.hpp). new_submission opens the row (array_job_id NULL);
+  // claim_for_submission claims every job for its task's owner in one transaction, or none
+  // (InputError naming the job when one is no longer pending); drop_submission removes a row
+  // whose sbatch failed.
+  struct TaskJob {
+    std::string id;
+    int task = 0;
+    bool resumed = false;
+  };
+  long new_submission(const std::string& campaign, std::size_t tasks, std::size_t jobs, const std::string& script);
+  void claim_for_submission(long submission, long array_job_id, const std::vector<TaskJob>& jobs, int max_attempts,
+                            ProcessIdentity (*owner_of)(long array_job_id, int task));
+  void drop_submission(long submission);
 
   StateCounts counts(const std::optional<std::string>& campaign);
   // Failed jobs, most recent first (at most `limit`), and their number.

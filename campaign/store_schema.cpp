@@ -119,6 +119,25 @@ CREATE TABLE IF NOT EXISTS profiles(
   PRIMARY KEY (job_id, axis, row)
 ) WITHOUT ROWID;
 
+-- Campaigns run on a cluster (campaign/slurm.hpp): each sbatch job array, and which jobs each
+-- of its tasks runs. While a task holds a job, the job is running with owner_host
+-- 'slurm:<array job id>_<task>', owner_pid the array job id and owner_start the task index.
+CREATE TABLE IF NOT EXISTS slurm_submissions(
+  submission   INTEGER PRIMARY KEY,  -- 1, 2, ... in the order of submission
+  campaign     TEXT NOT NULL,
+  array_job_id INTEGER,              -- sbatch's job id (NULL until sbatch answered)
+  tasks        INTEGER NOT NULL,     -- array indices 0 .. tasks - 1
+  jobs         INTEGER NOT NULL,
+  script       TEXT NOT NULL,        -- the batch script's path
+  submitted_at REAL NOT NULL
+);
+CREATE TABLE IF NOT EXISTS slurm_tasks(
+  submission INTEGER NOT NULL REFERENCES slurm_submissions,
+  job_id     TEXT NOT NULL REFERENCES jobs,
+  task       INTEGER NOT NULL,       -- SLURM_ARRAY_TASK_ID
+  PRIMARY KEY (submission, job_id)
+) WITHOUT ROWID;
+
 -- Each job's scene, complete.
 CREATE VIEW IF NOT EXISTS job_scenes AS
   SELECT j.job_id, json_set(sp.scene, '$.particles.seed', j.seed) AS scene

@@ -1,11 +1,16 @@
 #!/usr/bin/env bash
 # Installs what grains needs from Debian packages (when missing) and builds it (Release).
 # Usage: scripts/setup.sh [build-dir]     (default: build)
+#        scripts/setup.sh --slurm [build-dir]   (also SLURM and munge, for scripts/slurm_test.sh)
 set -euo pipefail
 cd "$(dirname "$0")/.."
+PACKAGES="build-essential cmake libeigen3-dev nlohmann-json3-dev libsqlite3-dev sqlite3 libssl-dev libgtest-dev libcli11-dev libvalijson-dev gnuplot-nox xz-utils"
+if [ "${1:-}" = "--slurm" ]; then
+  PACKAGES="$PACKAGES slurm-wlm munge"
+  shift
+fi
 BUILD_DIR=${1:-build}
 
-PACKAGES="build-essential cmake libeigen3-dev nlohmann-json3-dev libsqlite3-dev sqlite3 libssl-dev libgtest-dev libcli11-dev libvalijson-dev gnuplot-nox xz-utils"
 missing=""
 for p in $PACKAGES; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"

@@ -1,0 +1,320 @@
+#include "campaign/slurm.hpp"
+
+#include <filesystem>
+#include <fstream>
+#include <ostream>
+#include <regex>
+#include <set>
+#include <sstream>
+
+#include "campaign/job_directory.hpp"
+#include "campaign/job_outputs.hpp"
+#include "campaign/job_process.hpp"
+#include "core/error.hpp"
+#include "io/checkpoint.hpp"
+
+namespace grains::campaign {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr const char* kOwnerPrefix = "slurm:";
+
+std::string shell_quote(const std::string& s) {
+  std::string out = "'";
+  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return out + "'";
+}
+
+std::string first_line(const std::string& s) {
+  const auto nl = s.find('\n');
+  return nl == std::string::npos ? s : s.substr(0, nl);
+}
+
+std::string command_error(const std::string& what, const CommandResult& r) {
+  std::string msg = what + " failed (" + r.status.describe() + ")";
+  const std::string text = r.err.empty() ? r.out : r.err;
+  if (!text.empty()) msg += ": " + text.substr(0, 2000);
+  while (!msg.empty() && (msg.back() == '\n' || msg.back() == ' ')) msg.pop_back();
+  return msg;
+}
+
+// MaxArraySize of the cluster (array indices 0 .. MaxArraySize - 1), 1001 when it cannot be read.
+std::size_t max_array_size() {
+  try {
+    const CommandResult r = run_command({"scontrol", "show", "config"});
+    if (!r.ok()) return 1001;
+    std::istringstream in(r.out);
+    std::string line;
+    static const std::regex re(R"(^\s*MaxArraySize\s*=\s*(\d+))");
+    std::smatch m;
+    while (std::getline(in, line))
+      if (std::regex_search(line, m, re)) return std::max<std::size_t>(1, std::stoul(m[1]));
+  } catch (const std::exception&) {
+  }
+  return 1001;
+}
+
+std::optional<int> read_exit_status(const std::string& dir) {
+  std::ifstream in(dir + "/" + job_files::exit_status);
+  int rc = 0;
+  if (in >> rc) return rc;
+  return std::nullopt;
+}
+
+void write_text(const std::string& path, const std::string& text) { write_file_atomically(path, text); }
+
+}  // namespace
+
+long slurm_time_seconds(const std::string& text) {
+  // sbatch --time: "MM", "MM:SS", "HH:MM:SS", "D-HH", "D-HH:MM", "D-HH:MM:SS".
+  static const std::regex re(R"(^(?:(\d+)-(\d+)(?::(\d+)(?::(\d+))?)?|(\d+)(?::(\d+)(?::(\d+))?)?)$)");
+  std::smatch m;
+  if (!std::regex_match(text, m, re))
+    throw InputError("--time '" + text + "': allowed: MM, MM:SS, HH:MM:SS, D-HH, D-HH:MM or D-HH:MM:SS (sbatch --time)");
+  auto n = [&](int k) { return m[k].matched ? std::stol(m[k]) : 0L; };
+  if (m[1].matched) return ((n(1) * 24 + n(2)) * 60 + n(3)) * 60 + n(4);
+  if (m[7].matched) return (n(5) * 60 + n(6)) * 60 + n(7);  // HH:MM:SS
+  if (m[6].matched) return n(5) * 60 + n(6);                  // MM:SS
+  return n(5) * 60;                                           // MM
+}
+
+ProcessIdentity slurm_owner(long array_job_id, int task) {
+  return {kOwnerPrefix + std::to_string(array_job_id) + "_" + std::to_string(task), array_job_id, std::to_string(task)};
+}
+
+bool is_slurm_owner(const ProcessIdentity& owner) { return owner.host.rfind(kOwnerPrefix, 0) == 0; }
+
+std::string slurm_batch_script(const std::string& campaign, const std::string& tasks_file, const std::string& jobs_dir,
+                               const std::string& log_pattern, std::size_t tasks, const SlurmOptions& o) {
+  std::ostringstream s;
+  s << "#!/bin/bash\n"
+    << "# Written by `grains campaign submit` for campaign " << campaign << ". Each array task runs the jobs on its\n"
+    << "# line of " << tasks_file << " one after the other with `grains run`, in their job\n"
+    << "# directories. It never opens the store: `grains campaign collect` ingests what the runs leave.\n"
+    << "#SBATCH --job-name=grains-" << campaign << "\n"
+    << "#SBATCH --array=0-" << (tasks - 1);
+  if (o.max_running > 0) s << "%" << o.max_running;
+  s << "\n#SBATCH --ntasks=1\n#SBATCH --cpus-per-task=" << o.threads_per_job << "\n";
+  if (!o.time_limit.empty()) s << "#SBATCH --time=" << o.time_limit << "\n";
+  if (!o.partition.empty()) s << "#SBATCH --partition=" << o.partition << "\n";
+  if (!o.account.empty()) s << "#SBATCH --account=" << o.account << "\n";
+  // SIGTERM to this shell before the time limit; it passes it on, and grains run checkpoints.
+  s << "#SBATCH --signal=B:TERM@" << o.signal_seconds << "\n"
+    << "#SBATCH --output=" << log_pattern << "\n"
+    << "#SBATCH --open-mode=append\n";
+  for (const std::string& a : o.sbatch_args) s << "#SBATCH " << a << "\n";
+  s << "set -u\n"
+    << "GRAINS=" << shell_quote(o.executable) << "\n"
+    << "JOBS=" << shell_quote(jobs_dir) << "\n"
+    << "TASKS=" << shell_quote(tasks_file) << "\n"
+    << "ids=$(sed -n \"$(( SLURM_ARRAY_TASK_ID + 1 ))p\" \"$TASKS\")\n"
+    << "child=\n"
+    << "stop=0\n"
+    << "on_signal() { stop=1; if [ -n \"$child\" ]; then kill -TERM \"$child\" 2>/dev/null; fi; }\n"
+    << "trap on_signal TERM INT\n"
+    << "for id in $ids; do\n"
+    << "  [ \"$stop\" = 1 ] && break\n"
+    << "  dir=\"$JOBS/$id\"\n"
+    << "  [ -f \"$dir/" << job_files::summary << "\" ] && continue   # finished (collect ingests it)\n"
+    << "  if [ -f \"$dir/" << job_files::checkpoint << "\" ]; then set -- --resume \"$dir\"; else set -- \"$dir/"
+    << job_files::scene << "\" --out \"$dir\"; fi\n"
+    << "  echo \"$(date -u +%Y-%m-%dT%H:%M:%SZ) task ${SLURM_ARRAY_JOB_ID}_${SLURM_ARRAY_TASK_ID}: job $id ($1)\"\n"
+    << "  \"$GRAINS\" run \"$@\" --threads " << o.threads_per_job << " --quiet --progress-file \"$dir/"
+    << job_files::progress << "\" --checkpoint-minutes " << o.checkpoint_minutes << " > \"$dir/" << job_files::stdout_log
+    << "\" 2> \"$dir/" << job_files::stderr_log << "\" &\n"
+    << "  child=$!\n"
+    << "  while :; do wait \"$child\"; rc=$?; kill -0 \"$child\" 2>/dev/null || break; done\n"
+    << "  child=\n"
+    << "  echo \"$rc\" > \"$dir/" << job_files::exit_status << ".tmp\" && mv -f \"$dir/" << job_files::exit_status
+    << ".tmp\" \"$dir/" << job_files::exit_status << "\"\n"
+    << "  echo \"$(date -u +%Y-%m-%dT%H:%M:%SZ) task ${SLURM_ARRAY_JOB_ID}_${SLURM_ARRAY_TASK_ID}: job $id exit status $rc\"\n"
+    << "done\n";
+  return s.str();
+}
+
+std::map<std::pair<long, int>, std::string> slurm_queue() {
+  const CommandResult r = run_command({"squeue", "--me", "--noheader", "--array", "--format=%F|%K|%T"});
+  if (!r.ok()) throw std::runtime_error(command_error("squeue", r));
+  std::map<std::pair<long, int>, std::string> out;
+  std::istringstream in(r.out);
+  std::string line;
+  while (std::getline(in, line)) {
+    const auto a = line.find('|'), b = line.rfind('|');
+    if (a == std::string::npos || b == a) continue;
+    try {
+      const long job = std::stol(line.substr(0, a));
+      const int task = std::stoi(line.substr(a + 1, b - a - 1));
+      out[{job, task}] = line.substr(b + 1);
+    } catch (const std::exception&) {  // not an array task ("N/A")
+    }
+  }
+  return out;
+}
+
+std::optional<std::map<std::pair<long, int>, std::string>> slurm_accounting(const std::vector<long>& ids) {
+  if (ids.empty()) return std::map<std::pair<long, int>, std::string>{};
+  std::string list;
+  for (long id : ids) list += (list.empty() ? "" : ",") + std::to_string(id);
+  CommandResult r;
+  try {
+    r = run_command({"sacct", "--noheader", "--parsable2", "--allocations", "--jobs=" + list, "--format=JobID,State"});
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
+  if (!r.ok() || r.err.find("disabled") != std::string::npos) return std::nullopt;
+  std::map<std::pair<long, int>, std::string> out;
+  std::istringstream in(r.out);
+  std::string line;
+  static const std::regex re(R"(^(\d+)_(\d+)\|(\S+))");
+  std::smatch m;
+  while (std::getline(in, line))
+    if (std::regex_search(line, m, re)) out[{std::stol(m[1]), std::stoi(m[2])}] = m[3];
+  return out;
+}
+
+CollectReport collect_from_slurm(Store& store, const CampaignSpec& spec, std::ostream* log) {
+  CollectReport rep;
+  std::set<std::string> unfinished;
+  for (const JobRow& r : store.unfinished_jobs(spec.name)) unfinished.insert(r.id);
+  std::vector<HeldJob> held;
+  for (HeldJob& h : store.held_jobs())
+    if (is_slurm_owner(h.owner) && unfinished.count(h.id)) held.push_back(std::move(h));
+  if (held.empty()) return rep;
+  const auto queue = slurm_queue();  // before any directory is read: a task it lists may still be writing
+  for (const HeldJob& h : held) {
+    bool resumed = false;
+    const std::optional<ClaimedJob> job = store.open_run(h.id, &resumed);
+    if (!job) continue;
+    const std::string dir = store.job_dir(h.id);
+    std::string why;
+    if (ingest_job_directory(store, *job, h.owner, spec.timeseries, why)) {
+      ++rep.done;
+      continue;
+    }
+    const auto q = queue.find({h.owner.pid, std::stoi(h.owner.start)});
+    if (q != queue.end()) {
+      ++(q->second == "RUNNING" || q->second == "COMPLETING" ? rep.running : rep.queued);
+      continue;
+    }
+    const std::string task = h.owner.host.substr(std::string(kOwnerPrefix).size());
+    const std::optional<int> rc = read_exit_status(dir);
+    if (!rc) {
+      store.finish_interrupted(*job, h.owner, std::nullopt,
+                               "SLURM task " + task + " ended before this run did (time limit, scancel or node failure)");
+      ++rep.interrupted;
+    } else if (grains::exit_code::is_interrupted(*rc)) {
+      store.finish_interrupted(*job, h.owner, *rc, "SLURM task " + task + " stopped it (time limit or scancel)");
+      ++rep.interrupted;
+    } else if (resumed && (*rc == grains::exit_code::checkpoint_refused || *rc == grains::exit_code::bad_input)) {
+      std::error_code ignored;
+      fs::remove(dir + "/" + job_files::checkpoint, ignored);
+      store.release(*job, h.owner, "checkpoint_refused", *rc);
+      ++rep.refused_checkpoints;
+      if (log) *log << "[collect " << spec.name << "] job " << h.id.substr(0, 12) << ": checkpoint refused (exit code "
+                    << *rc << "); the next submit starts it again from its scene\n";
+    } else {
+      std::string error = *rc > 128 ? "killed by signal " + std::to_string(*rc - 128) + " (exit status " + std::to_string(*rc) + ")"
+                                    : "exit code " + std::to_string(*rc);
+      if (*rc == 0) error += ", but its results cannot be used: " + why;
+      error += " (SLURM task " + task + ")";
+      const std::string tail = log_tail(dir + "/" + job_files::stderr_log);
+      if (!tail.empty()) error += "\n" + tail;
+      store.finish_failed(*job, h.owner, *rc, error);
+      ++rep.failed;
+      if (log) *log << "[collect " << spec.name << "] job " << h.id.substr(0, 12) << " failed: " << first_line(error) << "\n";
+    }
+  }
+  return rep;
+}
+
+SubmitReport submit_to_slurm(Store& store, const CampaignSpec& spec, const SlurmOptions& o, std::ostream& log) {
+  SubmitReport rep;
+  if (o.jobs_per_task < 1) throw InputError("--jobs-per-task " + std::to_string(o.jobs_per_task) + ": allowed: 1 or more");
+  if (!o.time_limit.empty() && slurm_time_seconds(o.time_limit) <= o.signal_seconds)
+    throw InputError("--time " + o.time_limit + " is not longer than --signal-seconds " + std::to_string(o.signal_seconds) +
+                     ": the runs would get no time before SLURM asks them to checkpoint");
+  if (!o.dry_run) rep.collected = collect_from_slurm(store, spec, &log);
+
+  std::vector<JobRow> todo;
+  for (JobRow& r : store.unfinished_jobs(spec.name))
+    if (r.state == job_state::pending || (r.state == job_state::failed && r.attempts < o.max_attempts))
+      todo.push_back(std::move(r));
+  if (todo.empty()) return rep;
+
+  const std::size_t k = static_cast<std::size_t>(o.jobs_per_task);
+  const std::size_t n_tasks = (todo.size() + k - 1) / k;
+  const std::size_t per_array = o.dry_run ? n_tasks : std::min(n_tasks, max_array_size());
+  const std::string slurm_dir = fs::absolute(store.jobs_dir() + "/slurm").lexically_normal().string();
+  const std::string jobs_dir = fs::absolute(store.jobs_dir()).lexically_normal().string();
+  fs::create_directories(slurm_dir);
+
+  for (std::size_t first_task = 0; first_task < n_tasks; first_task += per_array) {
+    const std::size_t tasks = std::min(per_array, n_tasks - first_task);
+    std::vector<Store::TaskJob> jobs;
+    std::ostringstream lines;
+    for (std::size_t t = 0; t < tasks; ++t) {
+      for (std::size_t j = (first_task + t) * k; j < std::min(todo.size(), (first_task + t + 1) * k); ++j) {
+        jobs.push_back({todo[j].id, static_cast<int>(t), can_resume(store.job_dir(todo[j].id))});
+        lines << (j == (first_task + t) * k ? "" : " ") << todo[j].id;
+      }
+      lines << "\n";
+    }
+    if (o.dry_run) {
+      const std::string base = slurm_dir + "/dry-run";
+      write_text(base + ".tasks", lines.str());
+      const std::string script = slurm_batch_script(spec.name, base + ".tasks", jobs_dir, base + "_%A_%a.log", tasks, o);
+      write_text(base + ".sbatch", script);
+      rep.scripts.push_back(base + ".sbatch");
+      rep.jobs += jobs.size();
+      rep.tasks += tasks;
+      continue;
+    }
+    const long submission = store.new_submission(spec.name, tasks, jobs.size(), "");
+    const std::string base = slurm_dir + "/submit-" + std::to_string(submission);
+    write_text(base + ".tasks", lines.str());
+    write_text(base + ".sbatch", slurm_batch_script(spec.name, base + ".tasks", jobs_dir, base + "_%A_%a.log", tasks, o));
+    store.db().prepare("UPDATE slurm_submissions SET script = ? WHERE submission = ?").bind(1, base + ".sbatch").bind(2, submission).run();
+
+    // Held until every job is claimed and its directory ready, so no task starts early.
+    const CommandResult sb = run_command({"sbatch", "--parsable", "--hold", base + ".sbatch"});
+    long array_job_id = 0;
+    try {
+      if (!sb.ok()) throw std::runtime_error(command_error("sbatch", sb));
+      array_job_id = std::stol(first_line(sb.out).substr(0, first_line(sb.out).find(';')));
+    } catch (const std::invalid_argument&) {
+      store.drop_submission(submission);
+      throw std::runtime_error("sbatch printed no job id: " + sb.out);
+    } catch (...) {
+      store.drop_submission(submission);
+      throw;
+    }
+    try {
+      store.claim_for_submission(submission, array_job_id, jobs, o.max_attempts, &slurm_owner);
+    } catch (...) {
+      run_command({"scancel", std::to_string(array_job_id)});
+      store.drop_submission(submission);
+      throw;
+    }
+    try {
+      for (const Store::TaskJob& j : jobs) prepare_job_directory(store, j.id, o.threads_per_job, j.resumed);
+    } catch (...) {
+      run_command({"scancel", std::to_string(array_job_id)});
+      for (const Store::TaskJob& j : jobs)
+        if (const auto run = store.open_run(j.id)) store.release(*run, slurm_owner(array_job_id, j.task), "abandoned");
+      throw;
+    }
+    const CommandResult rel = run_command({"scontrol", "release", std::to_string(array_job_id)});
+    if (!rel.ok())
+      log << "[submit " << spec.name << "] " << command_error("scontrol release " + std::to_string(array_job_id), rel)
+          << "; the array stays held until it is released\n";
+    rep.array_job_ids.push_back(array_job_id);
+    rep.scripts.push_back(base + ".sbatch");
+    rep.jobs += jobs.size();
+    rep.tasks += tasks;
+  }
+  return rep;
+}
+
+}  // namespace grains::campaign

@@ -1,0 +1,69 @@
+#pragma once
+// Campaigns on a SLURM cluster: each unfinished job runs as `grains run` inside a task of an
+// sbatch job array, in its job directory on the shared file system, exactly as the local
+// scheduler runs it. The compute nodes never open the store: the submitting side is its one
+// writer. `submit` claims the jobs it submits for their tasks (owner_host 'slurm:<id>_<task>');
+// `collect` asks squeue which tasks are still queued or running and ingests what the others
+// left: done (summary.json), failed (the exit status the task recorded, with stderr's tail,
+// counted as an attempt) or interrupted (time limit, scancel, node failure: back to pending,
+// to resume from its checkpoint at the next submit). docs/cluster.md.
+#include <iosfwd>
+#include <map>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "campaign/campaign_spec.hpp"
+#include "campaign/process_identity.hpp"
+#include "campaign/store.hpp"
+
+namespace grains::campaign {
+
+struct SlurmOptions {
+  std::string partition, account;
+  std::string time_limit;             // sbatch --time (D-HH:MM:SS, HH:MM:SS, MM:SS, MM, ...); "" = the partition's
+  std::vector<std::string> sbatch_args;  // more sbatch options, passed as given
+  int jobs_per_task = 1;
+  int threads_per_job = 1;            // --cpus-per-task
+  int max_running = 0;                // array throttle (%N); 0: none
+  int signal_seconds = 300;           // SIGTERM this long before the time limit, to checkpoint
+  double checkpoint_minutes = 5;
+  int max_attempts = 3;
+  std::string executable;             // grains, as the compute nodes reach it
+  bool dry_run = false;               // write and print the script; submit nothing, claim nothing
+};
+
+// Seconds of an sbatch --time value; InputError naming --time and the allowed forms.
+long slurm_time_seconds(const std::string& text);
+
+// Who holds a job while a SLURM task runs it.
+ProcessIdentity slurm_owner(long array_job_id, int task);
+bool is_slurm_owner(const ProcessIdentity& owner);
+
+struct CollectReport {
+  int done = 0, failed = 0, interrupted = 0, refused_checkpoints = 0;
+  int queued = 0, running = 0;  // tasks' jobs still with SLURM
+};
+
+struct SubmitReport {
+  CollectReport collected;        // what the collect before the submission found
+  std::size_t jobs = 0, tasks = 0;
+  std::vector<long> array_job_ids;
+  std::vector<std::string> scripts;
+};
+
+// The batch script of one array (exposed for tests and --dry-run).
+std::string slurm_batch_script(const std::string& campaign, const std::string& tasks_file, const std::string& jobs_dir,
+                               const std::string& log_pattern, std::size_t tasks, const SlurmOptions& o);
+
+SubmitReport submit_to_slurm(Store& store, const CampaignSpec& spec, const SlurmOptions& options, std::ostream& log);
+CollectReport collect_from_slurm(Store& store, const CampaignSpec& spec, std::ostream* log);
+
+// squeue's states of this user's array tasks: (array job id, task) -> PENDING, RUNNING, ...
+// Throws std::runtime_error with squeue's message when it cannot answer.
+std::map<std::pair<long, int>, std::string> slurm_queue();
+// sacct's final states of the given array jobs' tasks, or nullopt when accounting is off.
+std::optional<std::map<std::pair<long, int>, std::string>> slurm_accounting(const std::vector<long>& array_job_ids);
+
+}  // namespace grains::campaign
