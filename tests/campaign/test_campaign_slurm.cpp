@@ -1,0 +1,192 @@
+// The SLURM back end's parts that need no cluster: sbatch --time forms, all-or-nothing claims
+// for a submission, and the batch script itself, run by bash as an array task would be (its
+// jobs run, their exit status is recorded, a SIGTERM to the task's shell reaches the run, which
+// checkpoints). The whole path against a real slurmctld + slurmd is scripts/slurm_test.sh.
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "campaign/campaign_spec.hpp"
+#include "campaign/job_directory.hpp"
+#include "campaign/slurm.hpp"
+#include "campaign/store.hpp"
+#include "campaign_support.hpp"
+#include "core/error.hpp"
+
+namespace grains::campaign {
+namespace {
+
+namespace fs = std::filesystem;
+using testing::ScratchDir;
+using testing::read_text;
+using testing::tiny_campaign;
+
+TEST(SlurmSubmit, TimeLimitTakesEverySbatchFormAndNamesTheFieldOtherwise) {
+  EXPECT_EQ(slurm_time_seconds("30"), 30 * 60);
+  EXPECT_EQ(slurm_time_seconds("30:15"), 30 * 60 + 15);
+  EXPECT_EQ(slurm_time_seconds("02:00:05"), 2 * 3600 + 5);
+  EXPECT_EQ(slurm_time_seconds("1-12"), 36 * 3600);
+  EXPECT_EQ(slurm_time_seconds("1-00:30"), 24 * 3600 + 30 * 60);
+  EXPECT_EQ(slurm_time_seconds("2-01:02:03"), 2 * 86400 + 3600 + 120 + 3);
+  for (const char* bad : {"", "1h", "1:2:3:4", "-5", "1-", "12:xx"}) {
+    try {
+      slurm_time_seconds(bad);
+      ADD_FAILURE() << "accepted '" << bad << "'";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("--time"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("HH:MM:SS"), std::string::npos) << e.what();
+    }
+  }
+}
+
+TEST(SlurmSubmit, OwnersNameTheirArrayTask) {
+  const ProcessIdentity o = slurm_owner(4711, 3);
+  EXPECT_TRUE(is_slurm_owner(o));
+  EXPECT_EQ(o.host, "slurm:4711_3");
+  EXPECT_EQ(o.pid, 4711);
+  EXPECT_EQ(o.start, "3");
+  EXPECT_FALSE(is_slurm_owner(this_process()));
+  EXPECT_EQ(liveness(o), Liveness::Unknown);  // a local campaign run leaves it alone
+}
+
+TEST(SlurmSubmit, ClaimsForASubmissionAreAllOrNothing) {
+  ScratchDir dir("slurm");
+  Store store(dir.path("c.sqlite"), Store::Access::Write);
+  const CampaignSpec spec = parse_campaign(tiny_campaign("c", 1));
+  const std::vector<Job> jobs = expand(spec);
+  store.register_campaign(spec, jobs);
+  ASSERT_EQ(jobs.size(), 4u);
+  // A local campaign process holds the third job.
+  ASSERT_TRUE(store.claim(jobs[2].id, this_process(), 3, false));
+  std::vector<Store::TaskJob> all;
+  for (std::size_t k = 0; k < jobs.size(); ++k) all.push_back({jobs[k].id, static_cast<int>(k / 2), false});
+  const long sub = store.new_submission("c", 2, 4, "s.sbatch");
+  EXPECT_THROW(store.claim_for_submission(sub, 99, all, 3, &slurm_owner), std::runtime_error);
+  EXPECT_EQ(store.counts("c").get(job_state::pending), 3);  // none of the others was taken
+  EXPECT_EQ(store.db().scalar_integer("SELECT count(*) FROM slurm_tasks"), 0);
+  store.drop_submission(sub);
+  EXPECT_EQ(store.db().scalar_integer("SELECT count(*) FROM slurm_submissions"), 0);
+
+  all.erase(all.begin() + 2);
+  const long sub2 = store.new_submission("c", 2, 3, "s.sbatch");
+  store.claim_for_submission(sub2, 100, all, 3, &slurm_owner);
+  EXPECT_EQ(store.db().scalar_integer("SELECT count(*) FROM slurm_tasks WHERE submission = " + std::to_string(sub2)), 3);
+  EXPECT_EQ(store.db().scalar_integer("SELECT array_job_id FROM slurm_submissions"), 100);
+  int slurm_held = 0;
+  for (const HeldJob& h : store.held_jobs()) {
+    if (!is_slurm_owner(h.owner)) continue;
+    ++slurm_held;
+    bool resumed = true;
+    const auto run = store.open_run(h.id, &resumed);
+    ASSERT_TRUE(run);
+    EXPECT_FALSE(resumed);
+    EXPECT_EQ(h.owner.pid, 100);
+  }
+  EXPECT_EQ(slurm_held, 3);
+  EXPECT_EQ(store.db().scalar_integer("SELECT count(*) FROM job_runs WHERE runner_pid = 100 AND outcome = 'running'"), 3);
+}
+
+// Runs the batch script with bash as SLURM would start array task `task`; returns its pid.
+pid_t start_task(const std::string& script, int task) {
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::setenv("SLURM_ARRAY_TASK_ID", std::to_string(task).c_str(), 1);
+    ::setenv("SLURM_ARRAY_JOB_ID", "7", 1);
+    ::execlp("bash", "bash", script.c_str(), static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  return pid;
+}
+
+int wait_exit(pid_t pid) {
+  int st = 0;
+  ::waitpid(pid, &st, 0);
+  return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+}
+
+struct ScriptSetup {
+  std::string script, jobs_dir;
+  std::vector<Job> jobs;
+};
+
+ScriptSetup write_script(Store& store, const ScratchDir& dir, const CampaignSpec& spec, const std::string& tasks) {
+  ScriptSetup s;
+  s.jobs = expand(spec);
+  store.register_campaign(spec, s.jobs);
+  for (const Job& j : s.jobs) prepare_job_directory(store, j.id, 1, false);
+  s.jobs_dir = store.jobs_dir();
+  const std::string tasks_file = dir.path("tasks.txt");
+  std::ofstream(tasks_file) << tasks;
+  SlurmOptions o;
+  o.executable = GRAINS_EXE;
+  o.checkpoint_minutes = 5;
+  s.script = dir.path("task.sbatch");
+  std::ofstream(s.script) << slurm_batch_script(spec.name, tasks_file, s.jobs_dir, dir.path("%A_%a.log"), 2, o);
+  return s;
+}
+
+TEST(SlurmBatchScript, RunsItsLineOfJobsAndRecordsEachExitStatus) {
+  ScratchDir dir("slurm");
+  Store store(dir.path("c.sqlite"), Store::Access::Write);
+  const CampaignSpec spec = parse_campaign(tiny_campaign("c", 1));
+  std::vector<Job> jobs = expand(spec);
+  const std::string line0 = jobs[0].id + " " + jobs[1].id, line1 = jobs[2].id + " " + jobs[3].id;
+  ScriptSetup s = write_script(store, dir, spec, line0 + "\n" + line1 + "\n");
+  const std::string script_text = read_text(s.script);
+  EXPECT_NE(script_text.find("#SBATCH --array=0-1\n"), std::string::npos);
+  EXPECT_NE(script_text.find("#SBATCH --signal=B:TERM@300\n"), std::string::npos);
+  EXPECT_EQ(script_text.find("sqlite"), std::string::npos);  // the task never touches the store
+
+  ASSERT_EQ(wait_exit(start_task(s.script, 1)), 0);
+  for (int k : {2, 3}) {
+    EXPECT_TRUE(fs::exists(store.job_dir(jobs[k].id) + "/summary.json"));
+    EXPECT_EQ(read_text(store.job_dir(jobs[k].id) + "/exit_status"), "0\n");
+  }
+  for (int k : {0, 1}) EXPECT_FALSE(fs::exists(store.job_dir(jobs[k].id) + "/summary.json"));  // task 0's
+  // A finished job is not run again: its exit status is not rewritten.
+  fs::remove(store.job_dir(jobs[2].id) + "/exit_status");
+  ASSERT_EQ(wait_exit(start_task(s.script, 1)), 0);
+  EXPECT_FALSE(fs::exists(store.job_dir(jobs[2].id) + "/exit_status"));
+
+  // What the task left ingests like a local run's.
+  std::vector<Store::TaskJob> tj = {{jobs[2].id, 1, false}, {jobs[3].id, 1, false}};
+  const long sub = store.new_submission("c", 2, 2, s.script);
+  store.claim_for_submission(sub, 7, tj, 3, &slurm_owner);
+  std::string why;
+  const auto run = store.open_run(jobs[3].id);
+  ASSERT_TRUE(run);
+  EXPECT_TRUE(ingest_job_directory(store, *run, slurm_owner(7, 1), "measured", why)) << why;
+  EXPECT_EQ(store.job(jobs[3].id)->state, job_state::done);
+}
+
+TEST(SlurmBatchScript, SigtermToTheTaskShellCheckpointsTheRun) {
+  // What --signal=B:TERM@S does before the time limit: only the batch shell is signalled.
+  ScratchDir dir("slurm");
+  Store store(dir.path("c.sqlite"), Store::Access::Write);
+  const CampaignSpec spec = parse_campaign(tiny_campaign("c", 1, 400.0, {0.001}));  // a run of about 20 s
+  const std::vector<Job> jobs = expand(spec);
+  ScriptSetup s = write_script(store, dir, spec, jobs[0].id + " " + jobs[1].id + "\n\n");
+  const pid_t task = start_task(s.script, 0);
+  const std::string d = store.job_dir(jobs[0].id);
+  const auto t0 = std::chrono::steady_clock::now();
+  while (!fs::exists(d + "/progress.json") && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(60))
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  ASSERT_TRUE(fs::exists(d + "/progress.json")) << "the run did not start";
+  ::kill(task, SIGTERM);
+  EXPECT_EQ(wait_exit(task), 0);
+  EXPECT_EQ(read_text(d + "/exit_status"), "143\n");  // stopped by SIGTERM, after its checkpoint
+  EXPECT_TRUE(fs::exists(d + "/checkpoint.bin"));
+  EXPECT_FALSE(fs::exists(d + "/summary.json"));
+  EXPECT_FALSE(fs::exists(store.job_dir(jobs[1].id) + "/exit_status"));  // the task stopped, not reached
+  EXPECT_TRUE(can_resume(d));
+}
+
+}  // namespace
+}  // namespace grains::campaign
