@@ -63,7 +63,6 @@ std::string existing_store(const std::string& path, const std::string& hint) {
 
 int campaign_run(const CampaignArgs& a) {
   const CampaignSpec spec = load_campaign_file(a.path);
-  const std::vector<Job> jobs = expand(spec);
   ResourceOverrides ov;
   if (a.jobs > 0) ov.concurrent_jobs = a.jobs;
   if (a.threads > 0) ov.threads_per_job = a.threads;
@@ -73,7 +72,7 @@ int campaign_run(const CampaignArgs& a) {
   options.progress_every_seconds = ::isatty(2) ? 5 : 15;  // fewer lines in a log file
   const std::string db = a.db.empty() ? spec.database_path() : a.db;
   Store store(db, Store::Access::Write);
-  const RegisterReport reg = store.register_campaign(spec, jobs);
+  const RegisterReport reg = store.register_campaign(spec);
   if (!a.quiet)
     std::cerr << "[campaign " << spec.name << "] " << reg.jobs << " jobs (" << spec.state_point_count()
               << " state points x " << spec.seeds.size() << " seeds), " << reg.added << " new in the store\n";
@@ -94,7 +93,6 @@ int campaign_run(const CampaignArgs& a) {
 int campaign_submit(const CampaignArgs& a) {
   if (!a.slurm) throw InputError("campaign submit: name the cluster's scheduler: --slurm (the only one so far)");
   const CampaignSpec spec = load_campaign_file(a.path);
-  const std::vector<Job> jobs = expand(spec);
   SlurmOptions o;
   o.partition = a.partition;
   o.account = a.account;
@@ -111,7 +109,7 @@ int campaign_submit(const CampaignArgs& a) {
   if (!a.time_limit.empty()) slurm_time_seconds(a.time_limit);  // the form, before anything is written
   const std::string db = a.db.empty() ? spec.database_path() : a.db;
   Store store(db, Store::Access::Write);
-  const RegisterReport reg = store.register_campaign(spec, jobs);
+  const RegisterReport reg = store.register_campaign(spec);
   const SubmitReport r = submit_to_slurm(store, spec, o, std::cerr);
   const CollectReport& c = r.collected;
   if (c.done + c.failed + c.interrupted + c.refused_checkpoints > 0)
@@ -173,45 +171,50 @@ int campaign_status(const CampaignArgs& a) {
 }
 
 int campaign_expand(const CampaignArgs& a) {
+  // Jobs are printed as they are made (for_each_job), so 10^5 of them need no 10^5 scenes.
   const CampaignSpec spec = load_campaign_file(a.path);
-  const std::vector<Job> jobs = expand(spec);
-  if (a.ids_only) {
-    for (const Job& j : jobs) std::cout << j.id << "\n";
-    return 0;
-  }
   const std::vector<const Axis*> axes = spec.axes();
-  if (a.format == "json") {
-    nlohmann::json out = nlohmann::json::array();
-    for (const Job& j : jobs) out.push_back({{"job_id", j.id}, {"state_point_id", j.state_point_id},
-                                             {"parameters", j.parameters}, {"seed", j.seed}, {"scene", j.scene}});
-    std::cout << out.dump(2) << "\n";
-    return 0;
-  }
   std::vector<std::string> header = {"job_id"};
   for (const Axis* ax : axes) header.push_back(ax->name);
   header.push_back("seed");
-  std::vector<std::vector<std::string>> rows;
-  for (const Job& j : jobs) {
-    std::vector<std::string> r = {a.format == "csv" ? j.id : j.id.substr(0, 12)};
+  if (a.ids_only) {
+    for_each_job(spec, [](Job&& j) { std::cout << j.id << "\n"; });
+    return 0;
+  }
+  if (a.format == "json") {
+    bool first = true;
+    std::cout << "[";
+    for_each_job(spec, [&](Job&& j) {
+      const nlohmann::json row = {{"job_id", j.id}, {"state_point_id", j.state_point_id}, {"parameters", j.parameters},
+                                  {"seed", j.seed}, {"scene", j.scene}};
+      std::cout << (first ? "\n" : ",\n") << row.dump(2);
+      first = false;
+    });
+    std::cout << "\n]\n";
+    return 0;
+  }
+  auto row_of = [&](const Job& j, bool full_id) {
+    std::vector<std::string> r = {full_id ? j.id : j.id.substr(0, 12)};
     for (const Axis* ax : axes) r.push_back(j.parameters[ax->path].dump());
     r.push_back(std::to_string(j.seed));
-    rows.push_back(std::move(r));
-  }
+    return r;
+  };
   if (a.format == "csv") {
     for (std::size_t k = 0; k < header.size(); ++k) std::cout << (k ? "," : "") << csv_field(header[k]);
     std::cout << "\n";
-    for (const auto& r : rows) {
+    for_each_job(spec, [&](Job&& j) {
+      const std::vector<std::string> r = row_of(j, true);
       for (std::size_t k = 0; k < r.size(); ++k) std::cout << (k ? "," : "") << csv_field(r[k]);
       std::cout << "\n";
-    }
+    });
     return 0;
   }
-  std::cout << "campaign " << spec.name << ": " << jobs.size() << " jobs (" << spec.state_point_count()
-            << " state points x " << spec.seeds.size() << " seeds), in run order; store " << spec.database_path() << "\n";
   TextTable t;
   t.header = header;
   t.right_align.assign(header.size(), false);
-  t.rows = std::move(rows);
+  for_each_job(spec, [&](Job&& j) { t.rows.push_back(row_of(j, false)); });
+  std::cout << "campaign " << spec.name << ": " << t.rows.size() << " jobs (" << spec.state_point_count()
+            << " state points x " << spec.seeds.size() << " seeds), in run order; store " << spec.database_path() << "\n";
   std::cout << t.render();
   return 0;
 }

@@ -16,6 +16,7 @@ namespace {
 struct RunArgs {
   std::string scene_path, out_dir, resume_dir, progress_file;
   int threads = 0;
+  std::int64_t seed = -1;  // -1: the scene's
   bool quiet = false;
   double checkpoint_minutes = 5;
 };
@@ -40,8 +41,8 @@ int run_scene(const RunArgs& a) {
   install_stop_handlers();
   nlohmann::json summary;
   if (!a.resume_dir.empty()) {
-    if (!a.scene_path.empty() || !a.out_dir.empty())
-      throw InputError("--resume DIR takes the scene from DIR/scene.json; give no SCENE or --out with it");
+    if (!a.scene_path.empty() || !a.out_dir.empty() || a.seed >= 0)
+      throw InputError("--resume DIR takes the scene from DIR/scene.json; give no SCENE, --out or --seed with it");
     const std::string dir = a.resume_dir;
     if (std::filesystem::exists(dir + "/summary.json")) {
       std::cerr << "[grains] " << dir << " is already complete\n";
@@ -61,7 +62,16 @@ int run_scene(const RunArgs& a) {
     return 0;
   }
   if (a.scene_path.empty()) throw InputError("grains run: give a SCENE file (or --resume DIR)");
-  const Scene scene = load_scene_file(a.scene_path);
+  Scene scene;
+  if (a.seed >= 0) {  // one scene file for every realisation of a state point (SLURM array tasks)
+    nlohmann::json doc = read_json_file(a.scene_path, "scene");
+    if (!doc.is_object()) throw InputError(a.scene_path + ": a scene is a JSON object");
+    if (!doc.contains("particles") || !doc["particles"].is_object()) doc["particles"] = nlohmann::json::object();
+    doc["particles"]["seed"] = a.seed;
+    scene = load_scene(doc);
+  } else {
+    scene = load_scene_file(a.scene_path);
+  }
   opt.out_dir = a.out_dir;
   Runner runner(scene, opt);
   summary = runner.run();
@@ -78,6 +88,8 @@ void add_run_command(CLI::App& app, Action& action) {
                   "output directory: scene.json, timeseries.csv, summary.json, checkpoint.bin");
   run->add_option("--resume,-r", args->resume_dir, "continue the run in DIR from its checkpoint");
   run->add_option("--threads,-t", args->threads, "OpenMP threads (overrides the scene's)")->check(CLI::Range(1, 1024));
+  run->add_option("--seed", args->seed, "particles.seed (overrides the scene's; not with --resume)")
+      ->check(CLI::Range(std::int64_t{0}, std::int64_t{9007199254740991}));
   run->add_option("--checkpoint-minutes", args->checkpoint_minutes,
                   "minutes between periodic checkpoints (0: only on SIGINT/SIGTERM); default 5")
       ->check(CLI::Range(0.0, 1e6));

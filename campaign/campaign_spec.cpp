@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <set>
 
@@ -302,17 +303,25 @@ std::string value_text(const nlohmann::json& v) { return v.dump(); }
 
 }  // namespace
 
-std::vector<Job> expand(const CampaignSpec& spec) {
+void for_each_job(const CampaignSpec& spec, const std::function<void(Job&&)>& visit) {
   const std::size_t n_points = spec.state_point_count();
-  std::vector<Job> jobs;
-  jobs.reserve(n_points * spec.seeds.size());
+  // Pass 1, once per state point: its scene as the engine completes it (schema and physics
+  // checked with load_scene; the seed cannot make it invalid, nor change any default), its
+  // grid parameters and id. Pass 2 makes the jobs in run order (seed-major) from these alone,
+  // so a campaign of 10^5 jobs never holds 10^5 scenes.
+  struct Point {
+    nlohmann::json completed;
+    nlohmann::json parameters;
+    std::string id;
+  };
+  std::vector<Point> points;
+  points.reserve(n_points);
   std::map<std::string, std::size_t> seen;  // job id of the first seed -> grid point
   std::vector<std::vector<std::size_t>> counters;  // axis value indices of each grid point
 
   std::vector<std::size_t> counter(spec.groups.size(), 0);  // mixed radix, last group fastest
-  for (std::size_t p = 0; p < n_points; ++p) {
+  for (std::size_t p = 0; p < n_points && !spec.seeds.empty(); ++p) {
     nlohmann::json scene = spec.base_scene;
-    nlohmann::json parameters = nlohmann::json::object();
     std::vector<std::pair<const Axis*, std::size_t>> point;
     for (std::size_t g = 0; g < spec.groups.size(); ++g)
       for (const Axis& axis : spec.groups[g].axes) {
@@ -324,63 +333,64 @@ std::vector<Job> expand(const CampaignSpec& spec) {
       if (!scene.contains("run") || !scene["run"].is_object()) scene["run"] = nlohmann::json::object();
       for (const auto& [k, v] : spec.run.items()) scene["run"][k] = v;
     }
-
-    std::string point_id;
-    nlohmann::json completed;  // the state point's scene as the engine completes it (seed 1st)
-    for (std::size_t si = 0; si < spec.seeds.size(); ++si) {
-      nlohmann::json s = scene;
-      if (!s.contains("particles") || !s["particles"].is_object()) s["particles"] = nlohmann::json::object();
-      s["particles"]["seed"] = spec.seeds[si];
-      if (si == 0) {
-        try {
-          // Schema and physics, once per state point (the seed cannot make it invalid), and every
-          // default filled in (normalize_scene's result: the seed does not change any of them).
-          completed = load_scene(s).json;
-        } catch (const InputError& e) {
-          bad_point(spec, point, e.what());
-        }
-      }
-      s = completed;
-      s["particles"]["seed"] = spec.seeds[si];
-      Job job;
-      job.scene = identity_scene(s);
-      job.id = job_id(s);
-      if (si == 0) point_id = state_point_id(s);
-      job.state_point_id = point_id;
-      job.seed = spec.seeds[si];
-      job.position = static_cast<long>(si * n_points + p);
-      if (si == 0) {
-        nlohmann::json normalized_point = job.scene;
-        for (const auto& [axis, idx] : point) {
-          const nlohmann::json* v = find_path(normalized_point, axis->path);
-          parameters[axis->path] = v ? *v : axis->values[idx];
-        }
-        const auto [it, inserted] = seen.emplace(job.id, p);
-        if (!inserted) {
-          // Name the axis whose two values differ as written but not as scene values (1 and 1.0).
-          const std::vector<std::size_t>& other = counters[it->second];
-          std::string where = "campaign.axes", values;
-          for (std::size_t g = 0; g < spec.groups.size(); ++g)
-            if (other[g] != counter[g]) {
-              const Axis& axis = spec.groups[g].axes.front();
-              where = axis.field + ".values";
-              values = " (" + value_text(axis.values[other[g]]) + " and " + value_text(axis.values[counter[g]]) + ")";
-              break;
-            }
-          throw InputError("invalid campaign:\n  " + where + ": two grid points" + values + " are the same scene (job " +
-                           job.id + "; numbers are compared after conversion to their schema type); allowed: distinct values");
-        }
-        counters.push_back(counter);
-      }
-      job.parameters = parameters;
-      jobs.push_back(std::move(job));
+    if (!scene.contains("particles") || !scene["particles"].is_object()) scene["particles"] = nlohmann::json::object();
+    scene["particles"]["seed"] = spec.seeds.front();
+    Point pt;
+    try {
+      pt.completed = load_scene(scene).json;
+    } catch (const InputError& e) {
+      bad_point(spec, point, e.what());
     }
+    pt.completed["particles"]["seed"] = spec.seeds.front();
+    const nlohmann::json first = identity_scene(pt.completed);
+    const std::string first_id = job_id(pt.completed);
+    pt.id = state_point_id(pt.completed);
+    pt.parameters = nlohmann::json::object();
+    for (const auto& [axis, idx] : point) {
+      const nlohmann::json* v = find_path(first, axis->path);
+      pt.parameters[axis->path] = v ? *v : axis->values[idx];
+    }
+    const auto [it, inserted] = seen.emplace(first_id, p);
+    if (!inserted) {
+      // Name the axis whose two values differ as written but not as scene values (1 and 1.0).
+      const std::vector<std::size_t>& other = counters[it->second];
+      std::string where = "campaign.axes", values;
+      for (std::size_t g = 0; g < spec.groups.size(); ++g)
+        if (other[g] != counter[g]) {
+          const Axis& axis = spec.groups[g].axes.front();
+          where = axis.field + ".values";
+          values = " (" + value_text(axis.values[other[g]]) + " and " + value_text(axis.values[counter[g]]) + ")";
+          break;
+        }
+      throw InputError("invalid campaign:\n  " + where + ": two grid points" + values + " are the same scene (job " +
+                       first_id + "; numbers are compared after conversion to their schema type); allowed: distinct values");
+    }
+    counters.push_back(counter);
+    points.push_back(std::move(pt));
     for (std::size_t g = spec.groups.size(); g-- > 0;) {
       if (++counter[g] < spec.groups[g].size()) break;
       counter[g] = 0;
     }
   }
-  std::sort(jobs.begin(), jobs.end(), [](const Job& a, const Job& b) { return a.position < b.position; });
+  for (std::size_t si = 0; si < spec.seeds.size(); ++si)
+    for (std::size_t p = 0; p < points.size(); ++p) {
+      nlohmann::json s = points[p].completed;
+      s["particles"]["seed"] = spec.seeds[si];
+      Job job;
+      job.scene = identity_scene(s);
+      job.id = job_id(s);
+      job.state_point_id = points[p].id;
+      job.seed = spec.seeds[si];
+      job.position = static_cast<long>(si * n_points + p);
+      job.parameters = points[p].parameters;
+      visit(std::move(job));
+    }
+}
+
+std::vector<Job> expand(const CampaignSpec& spec) {
+  std::vector<Job> jobs;
+  jobs.reserve(spec.job_count());
+  for_each_job(spec, [&](Job&& j) { jobs.push_back(std::move(j)); });
   return jobs;
 }
 

@@ -3,6 +3,7 @@
 // with each combination of axis values (the product of the axes, zip groups varying
 // together) times the seeds, each one complete, normalised scene whose hash is the job id.
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -66,6 +67,8 @@ CampaignSpec load_campaign_file(const std::string& path);
 // Every job, in run order. Every state point is checked with load_scene first; a bad grid
 // point throws InputError naming the axis and value.
 std::vector<Job> expand(const CampaignSpec& spec);
+// The same jobs, in the same order, one at a time (memory: one scene per state point).
+void for_each_job(const CampaignSpec& spec, const std::function<void(Job&&)>& visit);
 
 // SchemaValidator::normalize until every number has its schema type and every default of the
 // objects present is explicit (what a job's identity is computed from).

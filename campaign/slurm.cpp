@@ -4,12 +4,14 @@
 #include <fstream>
 #include <ostream>
 #include <regex>
+#include <cstdlib>
 #include <set>
 #include <sstream>
 
 #include "campaign/job_directory.hpp"
 #include "campaign/job_outputs.hpp"
 #include "campaign/job_process.hpp"
+#include "campaign/sqlite_db.hpp"
 #include "core/error.hpp"
 #include "io/checkpoint.hpp"
 
@@ -56,10 +58,13 @@ std::size_t max_array_size() {
   return 1001;
 }
 
-std::optional<int> read_exit_status(const std::string& dir) {
+// The exit status the task recorded for this job ("<status> <array job id>_<task>"), when the
+// record is that task's (one left by an earlier submission's task does not count).
+std::optional<int> read_exit_status(const std::string& dir, const std::string& task) {
   std::ifstream in(dir + "/" + job_files::exit_status);
   int rc = 0;
-  if (in >> rc) return rc;
+  std::string by;
+  if (in >> rc >> by && by == task) return rc;
   return std::nullopt;
 }
 
@@ -87,12 +92,15 @@ ProcessIdentity slurm_owner(long array_job_id, int task) {
 bool is_slurm_owner(const ProcessIdentity& owner) { return owner.host.rfind(kOwnerPrefix, 0) == 0; }
 
 std::string slurm_batch_script(const std::string& campaign, const std::string& tasks_file, const std::string& jobs_dir,
-                               const std::string& log_pattern, std::size_t tasks, const SlurmOptions& o) {
+                               const std::string& points_dir, const std::string& log_pattern, std::size_t tasks,
+                               const SlurmOptions& o) {
   std::ostringstream s;
   s << "#!/bin/bash\n"
     << "# Written by `grains campaign submit` for campaign " << campaign << ". Each array task runs the jobs on its\n"
     << "# line of " << tasks_file << " one after the other with `grains run`, in their job\n"
-    << "# directories. It never opens the store: `grains campaign collect` ingests what the runs leave.\n"
+    << "# directories (a fresh run from its state point's scene in " << points_dir << " with its seed, an\n"
+    << "# interrupted one from its checkpoint). It never opens the store: `grains campaign collect`\n"
+    << "# ingests what the runs leave.\n"
     << "#SBATCH --job-name=grains-" << campaign << "\n"
     << "#SBATCH --array=0-" << (tasks - 1);
   if (o.max_running > 0) s << "%" << o.max_running;
@@ -108,28 +116,34 @@ std::string slurm_batch_script(const std::string& campaign, const std::string& t
   s << "set -u\n"
     << "GRAINS=" << shell_quote(o.executable) << "\n"
     << "JOBS=" << shell_quote(jobs_dir) << "\n"
+    << "POINTS=" << shell_quote(points_dir) << "\n"
     << "TASKS=" << shell_quote(tasks_file) << "\n"
-    << "ids=$(sed -n \"$(( SLURM_ARRAY_TASK_ID + 1 ))p\" \"$TASKS\")\n"
+    << "TASK=${SLURM_ARRAY_JOB_ID}_${SLURM_ARRAY_TASK_ID}\n"
+    << "entries=$(sed -n \"$(( SLURM_ARRAY_TASK_ID + 1 ))p\" \"$TASKS\")\n"
     << "child=\n"
     << "stop=0\n"
     << "on_signal() { stop=1; if [ -n \"$child\" ]; then kill -TERM \"$child\" 2>/dev/null; fi; }\n"
     << "trap on_signal TERM INT\n"
-    << "for id in $ids; do\n"
+    << "for entry in $entries; do   # job id:seed:state point\n"
     << "  [ \"$stop\" = 1 ] && break\n"
+    << "  IFS=: read -r id seed point <<< \"$entry\"\n"
     << "  dir=\"$JOBS/$id\"\n"
     << "  [ -f \"$dir/" << job_files::summary << "\" ] && continue   # finished (collect ingests it)\n"
-    << "  if [ -f \"$dir/" << job_files::checkpoint << "\" ]; then set -- --resume \"$dir\"; else set -- \"$dir/"
-    << job_files::scene << "\" --out \"$dir\"; fi\n"
-    << "  echo \"$(date -u +%Y-%m-%dT%H:%M:%SZ) task ${SLURM_ARRAY_JOB_ID}_${SLURM_ARRAY_TASK_ID}: job $id ($1)\"\n"
+    << "  mkdir -p \"$dir\"\n"
+    << "  if [ -f \"$dir/" << job_files::checkpoint << "\" ] && [ -f \"$dir/" << job_files::scene
+    << "\" ]; then set -- --resume \"$dir\"\n"
+    << "  else rm -f \"$dir/" << job_files::timeseries << "\" \"$dir/" << job_files::progress
+    << "\"; set -- \"$POINTS/$point.json\" --seed \"$seed\" --out \"$dir\"; fi\n"
+    << "  echo \"$(date -u +%Y-%m-%dT%H:%M:%SZ) task $TASK: job $id ($1)\"\n"
     << "  \"$GRAINS\" run \"$@\" --threads " << o.threads_per_job << " --quiet --progress-file \"$dir/"
     << job_files::progress << "\" --checkpoint-minutes " << o.checkpoint_minutes << " > \"$dir/" << job_files::stdout_log
     << "\" 2> \"$dir/" << job_files::stderr_log << "\" &\n"
     << "  child=$!\n"
     << "  while :; do wait \"$child\"; rc=$?; kill -0 \"$child\" 2>/dev/null || break; done\n"
     << "  child=\n"
-    << "  echo \"$rc\" > \"$dir/" << job_files::exit_status << ".tmp\" && mv -f \"$dir/" << job_files::exit_status
+    << "  echo \"$rc $TASK\" > \"$dir/" << job_files::exit_status << ".tmp\" && mv -f \"$dir/" << job_files::exit_status
     << ".tmp\" \"$dir/" << job_files::exit_status << "\"\n"
-    << "  echo \"$(date -u +%Y-%m-%dT%H:%M:%SZ) task ${SLURM_ARRAY_JOB_ID}_${SLURM_ARRAY_TASK_ID}: job $id exit status $rc\"\n"
+    << "  echo \"$(date -u +%Y-%m-%dT%H:%M:%SZ) task $TASK: job $id exit status $rc\"\n"
     << "done\n";
   return s.str();
 }
@@ -183,34 +197,48 @@ CollectReport collect_from_slurm(Store& store, const CampaignSpec& spec, std::os
     if (is_slurm_owner(h.owner) && unfinished.count(h.id)) held.push_back(std::move(h));
   if (held.empty()) return rep;
   const auto queue = slurm_queue();  // before any directory is read: a task it lists may still be writing
+  const auto runs = store.open_runs();
+  // Each job's change is its own (nested) transaction; batches of them are committed together,
+  // so 10^5 jobs cost a few commits, and a collect that stops half-way loses no job's state.
+  // Interruptions (the common case after a time limit or scancel) go in bulk.
+  std::optional<Transaction> batch;
+  std::size_t in_batch = 0;
+  std::vector<Store::InterruptedRun> interrupted;
   for (const HeldJob& h : held) {
-    bool resumed = false;
-    const std::optional<ClaimedJob> job = store.open_run(h.id, &resumed);
-    if (!job) continue;
+    const auto run = runs.find(h.id);
+    if (run == runs.end()) continue;
+    if (!batch) batch.emplace(store.db());
+    if (++in_batch == 5000) {
+      rep.interrupted += static_cast<int>(store.finish_interrupted(interrupted));
+      interrupted.clear();
+      batch->commit();
+      batch.emplace(store.db());
+      in_batch = 0;
+    }
+    const ClaimedJob job{h.id, run->second.first};
+    const bool resumed = run->second.second;
     const std::string dir = store.job_dir(h.id);
     std::string why;
-    if (ingest_job_directory(store, *job, h.owner, spec.timeseries, why)) {
+    if (fs::exists(dir + "/" + job_files::summary) && ingest_job_directory(store, job, h.owner, spec.timeseries, why)) {
       ++rep.done;
       continue;
     }
-    const auto q = queue.find({h.owner.pid, std::stoi(h.owner.start)});
+    const auto q = queue.find({h.owner.pid, std::atoi(h.owner.start.c_str())});
     if (q != queue.end()) {
       ++(q->second == "RUNNING" || q->second == "COMPLETING" ? rep.running : rep.queued);
       continue;
     }
     const std::string task = h.owner.host.substr(std::string(kOwnerPrefix).size());
-    const std::optional<int> rc = read_exit_status(dir);
+    const std::optional<int> rc = read_exit_status(dir, task);
     if (!rc) {
-      store.finish_interrupted(*job, h.owner, std::nullopt,
-                               "SLURM task " + task + " ended before this run did (time limit, scancel or node failure)");
-      ++rep.interrupted;
+      interrupted.push_back({job, h.owner, std::nullopt,
+                             "SLURM task " + task + " ended before this run did (time limit, scancel or node failure)"});
     } else if (grains::exit_code::is_interrupted(*rc)) {
-      store.finish_interrupted(*job, h.owner, *rc, "SLURM task " + task + " stopped it (time limit or scancel)");
-      ++rep.interrupted;
+      interrupted.push_back({job, h.owner, *rc, "SLURM task " + task + " stopped it (time limit or scancel)"});
     } else if (resumed && (*rc == grains::exit_code::checkpoint_refused || *rc == grains::exit_code::bad_input)) {
       std::error_code ignored;
       fs::remove(dir + "/" + job_files::checkpoint, ignored);
-      store.release(*job, h.owner, "checkpoint_refused", *rc);
+      store.release(job, h.owner, "checkpoint_refused", *rc);
       ++rep.refused_checkpoints;
       if (log) *log << "[collect " << spec.name << "] job " << h.id.substr(0, 12) << ": checkpoint refused (exit code "
                     << *rc << "); the next submit starts it again from its scene\n";
@@ -221,11 +249,13 @@ CollectReport collect_from_slurm(Store& store, const CampaignSpec& spec, std::os
       error += " (SLURM task " + task + ")";
       const std::string tail = log_tail(dir + "/" + job_files::stderr_log);
       if (!tail.empty()) error += "\n" + tail;
-      store.finish_failed(*job, h.owner, *rc, error);
+      store.finish_failed(job, h.owner, *rc, error);
       ++rep.failed;
       if (log) *log << "[collect " << spec.name << "] job " << h.id.substr(0, 12) << " failed: " << first_line(error) << "\n";
     }
   }
+  rep.interrupted += static_cast<int>(store.finish_interrupted(interrupted));
+  if (batch) batch->commit();
   return rep;
 }
 
@@ -253,31 +283,41 @@ SubmitReport submit_to_slurm(Store& store, const CampaignSpec& spec, const Slurm
   for (std::size_t first_task = 0; first_task < n_tasks; first_task += per_array) {
     const std::size_t tasks = std::min(per_array, n_tasks - first_task);
     std::vector<Store::TaskJob> jobs;
-    std::ostringstream lines;
+    std::map<std::string, std::string> points;  // state point -> one of its jobs
+    std::ostringstream lines;                   // per task: "job id:seed:state point" ...
     for (std::size_t t = 0; t < tasks; ++t) {
       for (std::size_t j = (first_task + t) * k; j < std::min(todo.size(), (first_task + t + 1) * k); ++j) {
-        jobs.push_back({todo[j].id, static_cast<int>(t), can_resume(store.job_dir(todo[j].id))});
-        lines << (j == (first_task + t) * k ? "" : " ") << todo[j].id;
+        const JobRow& r = todo[j];
+        jobs.push_back({r.id, static_cast<int>(t), can_resume(store.job_dir(r.id))});
+        points.emplace(r.state_point_id, r.id);
+        lines << (j == (first_task + t) * k ? "" : " ") << r.id << ":" << r.seed << ":" << r.state_point_id;
       }
       lines << "\n";
     }
-    if (o.dry_run) {
-      const std::string base = slurm_dir + "/dry-run";
+    // One runnable scene per state point; each run sets its seed (grains run --seed), so a
+    // submission writes no file per job.
+    auto write_files = [&](const std::string& base) {
+      const std::string points_dir = base + ".points";
+      fs::create_directories(points_dir);
+      for (const auto& [point, job] : points)
+        write_text(points_dir + "/" + point + ".json", runnable_scene(store.job_scene(job), o.threads_per_job).dump(2) + "\n");
       write_text(base + ".tasks", lines.str());
-      const std::string script = slurm_batch_script(spec.name, base + ".tasks", jobs_dir, base + "_%A_%a.log", tasks, o);
+      const std::string script = slurm_batch_script(spec.name, base + ".tasks", jobs_dir, points_dir, base + "_%A_%a.log", tasks, o);
       write_text(base + ".sbatch", script);
-      rep.scripts.push_back(base + ".sbatch");
+    };
+    if (o.dry_run) {
+      write_files(slurm_dir + "/dry-run");
+      rep.scripts.push_back(slurm_dir + "/dry-run.sbatch");
       rep.jobs += jobs.size();
       rep.tasks += tasks;
       continue;
     }
     const long submission = store.new_submission(spec.name, tasks, jobs.size(), "");
     const std::string base = slurm_dir + "/submit-" + std::to_string(submission);
-    write_text(base + ".tasks", lines.str());
-    write_text(base + ".sbatch", slurm_batch_script(spec.name, base + ".tasks", jobs_dir, base + "_%A_%a.log", tasks, o));
+    write_files(base);
     store.db().prepare("UPDATE slurm_submissions SET script = ? WHERE submission = ?").bind(1, base + ".sbatch").bind(2, submission).run();
 
-    // Held until every job is claimed and its directory ready, so no task starts early.
+    // Held until every job is claimed, so no task starts before the store knows it runs.
     const CommandResult sb = run_command({"sbatch", "--parsable", "--hold", base + ".sbatch"});
     long array_job_id = 0;
     try {
@@ -295,14 +335,6 @@ SubmitReport submit_to_slurm(Store& store, const CampaignSpec& spec, const Slurm
     } catch (...) {
       run_command({"scancel", std::to_string(array_job_id)});
       store.drop_submission(submission);
-      throw;
-    }
-    try {
-      for (const Store::TaskJob& j : jobs) prepare_job_directory(store, j.id, o.threads_per_job, j.resumed);
-    } catch (...) {
-      run_command({"scancel", std::to_string(array_job_id)});
-      for (const Store::TaskJob& j : jobs)
-        if (const auto run = store.open_run(j.id)) store.release(*run, slurm_owner(array_job_id, j.task), "abandoned");
       throw;
     }
     const CommandResult rel = run_command({"scontrol", "release", std::to_string(array_job_id)});

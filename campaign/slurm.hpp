@@ -54,8 +54,11 @@ struct SubmitReport {
 };
 
 // The batch script of one array (exposed for tests and --dry-run).
+// tasks_file: one line per array task, "job id:seed:state point" per job; points_dir: the
+// runnable scene of each state point, <state point id>.json.
 std::string slurm_batch_script(const std::string& campaign, const std::string& tasks_file, const std::string& jobs_dir,
-                               const std::string& log_pattern, std::size_t tasks, const SlurmOptions& o);
+                               const std::string& points_dir, const std::string& log_pattern, std::size_t tasks,
+                               const SlurmOptions& o);
 
 SubmitReport submit_to_slurm(Store& store, const CampaignSpec& spec, const SlurmOptions& options, std::ostream& log);
 CollectReport collect_from_slurm(Store& store, const CampaignSpec& spec, std::ostream* log);

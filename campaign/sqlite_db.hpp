@@ -79,7 +79,9 @@ class Database {
 };
 
 // BEGIN IMMEDIATE (takes the write lock up front, so two writers queue instead of deadlocking)
-// ... commit(); the destructor rolls back when commit was not reached.
+// ... commit(); the destructor rolls back when commit was not reached. Inside another
+// transaction it is a SAVEPOINT: atomic on its own, made durable by the outer commit (how
+// `campaign collect` batches the per-job transactions of 10^5 jobs).
 class Transaction {
  public:
   explicit Transaction(Database& db, bool immediate = true);
@@ -90,6 +92,7 @@ class Transaction {
 
  private:
   Database& db_;
+  bool nested_ = false;
   bool open_ = true;
 };
 

@@ -107,6 +107,10 @@ Store::Store(const std::string& path, Access access)
     const std::string mode = db_.set_journal_mode_wal();
     if (mode == "wal") db_.exec("PRAGMA synchronous=NORMAL");
     db_.exec("PRAGMA foreign_keys=ON");
+    // A page cache that holds the store of a 10^5-job campaign (about 70 MB): submitting,
+    // collecting and registering touch every job, and SQLite's default 2 MB made that
+    // superlinear (bench/campaign_scale.py).
+    db_.exec("PRAGMA cache_size=-65536");
     create_schema();
   } else {
     const auto version = db_.scalar_text("SELECT value FROM meta WHERE key = 'schema_version'");
@@ -138,8 +142,18 @@ std::string Store::jobs_dir() const {
 }
 
 RegisterReport Store::register_campaign(const CampaignSpec& spec, const std::vector<Job>& jobs) {
+  return register_jobs(spec, [&](const std::function<void(Job&&)>& add) {
+    for (const Job& j : jobs) add(Job(j));
+  });
+}
+
+RegisterReport Store::register_campaign(const CampaignSpec& spec) {
+  return register_jobs(spec, [&](const std::function<void(Job&&)>& add) { for_each_job(spec, add); });
+}
+
+RegisterReport Store::register_jobs(const CampaignSpec& spec,
+                                    const std::function<void(const std::function<void(Job&&)>&)>& jobs) {
   RegisterReport report;
-  report.jobs = jobs.size();
   const double now = unix_time();
   Transaction tx(db_);
   db_.prepare(
@@ -158,7 +172,8 @@ RegisterReport Store::register_campaign(const CampaignSpec& spec, const std::vec
   db_.prepare("DELETE FROM campaign_jobs WHERE campaign = ?").bind(1, spec.name).run();
   Statement link = db_.prepare("INSERT INTO campaign_jobs(campaign, job_id, position) VALUES (?, ?, ?)");
   std::set<std::string> points;
-  for (const Job& job : jobs) {
+  jobs([&](Job&& job) {
+    ++report.jobs;
     if (points.insert(job.state_point_id).second) {
       nlohmann::json scene = job.scene;
       scene["particles"].erase("seed");
@@ -167,7 +182,7 @@ RegisterReport Store::register_campaign(const CampaignSpec& spec, const std::vec
     add_job.bind(1, job.id).bind(2, job.state_point_id).bind(3, static_cast<std::int64_t>(job.seed)).bind(4, now).run();
     report.added += static_cast<std::size_t>(db_.changes());
     link.bind(1, spec.name).bind(2, job.id).bind(3, job.position).run();
-  }
+  });
   tx.commit();
   return report;
 }
@@ -460,6 +475,36 @@ std::optional<ClaimedJob> Store::open_run(const std::string& id, bool* resumed) 
   if (!st.step()) return std::nullopt;
   if (resumed) *resumed = st.integer(1) != 0;
   return ClaimedJob{id, static_cast<int>(st.integer(0))};
+}
+
+std::map<std::string, std::pair<int, bool>> Store::open_runs() {
+  std::map<std::string, std::pair<int, bool>> out;
+  Statement st = db_.prepare("SELECT job_id, run, resumed FROM job_runs WHERE outcome = 'running' ORDER BY job_id, run");
+  while (st.step()) out[st.text(0)] = {static_cast<int>(st.integer(1)), st.integer(2) != 0};  // the last run wins
+  return out;
+}
+
+std::size_t Store::finish_interrupted(const std::vector<InterruptedRun>& runs) {
+  const double now = unix_time();
+  std::size_t n = 0;
+  Transaction tx(db_);
+  Statement upd = db_.prepare(
+      "UPDATE jobs SET state = 'pending', owner_host = NULL, owner_pid = NULL, owner_start = NULL, child_pid = NULL" +
+      std::string(kHeldBy));
+  Statement end = db_.prepare("UPDATE job_runs SET outcome = 'interrupted', exit_code = ?, error = ?, ended_at = ? "
+                              "WHERE job_id = ? AND run = ?");
+  for (const InterruptedRun& r : runs) {
+    upd.bind(1, r.job.id).bind(2, r.owner.host).bind(3, r.owner.pid).bind(4, r.owner.start).run();
+    if (db_.changes() != 1) continue;
+    ++n;
+    if (r.exit_code) end.bind(1, *r.exit_code);
+    else end.bind_null(1);
+    if (r.note.empty()) end.bind_null(2);
+    else end.bind(2, r.note);
+    end.bind(3, now).bind(4, r.job.id).bind(5, r.job.run).run();
+  }
+  tx.commit();
+  return n;
 }
 
 long Store::new_submission(const std::string& campaign, std::size_t tasks, std::size_t jobs, const std::string& script) {

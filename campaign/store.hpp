@@ -4,6 +4,7 @@
 // a job's state becomes done in the same transaction that stores its results, so the two
 // cannot disagree. The schema and views are documented in docs/campaign.md.
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <optional>
 #include <string>
@@ -80,6 +81,9 @@ class Store {
   // Adds the campaign and its new jobs (existing jobs are never changed) and makes the
   // campaign's job list the given one. Idempotent.
   RegisterReport register_campaign(const CampaignSpec& spec, const std::vector<Job>& jobs);
+  // The same for every job of the spec, made one at a time (for_each_job): 10^5 jobs in a few
+  // seconds and without holding their scenes.
+  RegisterReport register_campaign(const CampaignSpec& spec);
   std::vector<std::string> campaign_names();
   std::optional<nlohmann::json> campaign_spec(const std::string& name);
 
@@ -114,6 +118,17 @@ class Store {
 
   // The open run of a job in state running (its job_runs row), and whether it resumed.
   std::optional<ClaimedJob> open_run(const std::string& id, bool* resumed = nullptr);
+  // The same for every job with an open run, in one query: id -> (run, resumed).
+  std::map<std::string, std::pair<int, bool>> open_runs();
+  // finish_interrupted for many runs in one transaction (statements prepared once); returns
+  // how many were still held by their owner.
+  struct InterruptedRun {
+    ClaimedJob job;
+    ProcessIdentity owner;
+    std::optional<int> exit_code;
+    std::string note;
+  };
+  std::size_t finish_interrupted(const std::vector<InterruptedRun>& runs);
 
   // SLURM submissions (campaign/slurm.hpp). new_submission opens the row (array_job_id NULL);
   // claim_for_submission claims every job for its task's owner in one transaction, or none
@@ -135,6 +150,8 @@ class Store {
 
  private:
   void create_schema();
+  RegisterReport register_jobs(const CampaignSpec& spec,
+                               const std::function<void(const std::function<void(Job&&)>&)>& jobs);
   void ensure_timeseries_columns(const std::vector<std::string>& names);
   // The job directory's profiles_y.csv / profiles_z.csv into the profiles table (same row
   // selection as the time series), inside finish_done's transaction.

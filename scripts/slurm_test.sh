@@ -77,7 +77,8 @@ for _ in $(seq 1 300); do
   for task in 0 1 2; do
     state=$(squeue --me --noheader --array --format=%T --jobs="${array}_${task}" 2>/dev/null || true)
     [ "$state" = RUNNING ] || continue
-    for id in $(sed -n "$((task + 1))p" "$W/cluster/store.jobs/slurm/submit-1.tasks"); do
+    for entry in $(sed -n "$((task + 1))p" "$W/cluster/store.jobs/slurm/submit-1.tasks"); do
+      id=${entry%%:*}   # job id:seed:state point
       d=$W/cluster/store.jobs/$id
       if [ -f "$d/checkpoint.bin" ] && [ ! -f "$d/summary.json" ]; then victim=$task; victim_job=$id; break 2; fi
     done

@@ -15,6 +15,7 @@
 
 #include "campaign/campaign_spec.hpp"
 #include "campaign/job_directory.hpp"
+#include "campaign/job_identity.hpp"
 #include "campaign/slurm.hpp"
 #include "campaign/store.hpp"
 #include "campaign_support.hpp"
@@ -116,19 +117,24 @@ struct ScriptSetup {
   std::vector<Job> jobs;
 };
 
+// A task line's entry: "job id:seed:state point".
+std::string entry(const Job& j) { return j.id + ":" + std::to_string(j.seed) + ":" + j.state_point_id; }
+
 ScriptSetup write_script(Store& store, const ScratchDir& dir, const CampaignSpec& spec, const std::string& tasks) {
   ScriptSetup s;
   s.jobs = expand(spec);
-  store.register_campaign(spec, s.jobs);
-  for (const Job& j : s.jobs) prepare_job_directory(store, j.id, 1, false);
+  store.register_campaign(spec);
   s.jobs_dir = store.jobs_dir();
+  const std::string points = dir.path("points");
+  fs::create_directories(points);
+  for (const Job& j : s.jobs) testing::write_json(points + "/" + j.state_point_id + ".json", runnable_scene(j.scene, 1));
   const std::string tasks_file = dir.path("tasks.txt");
   std::ofstream(tasks_file) << tasks;
   SlurmOptions o;
   o.executable = GRAINS_EXE;
   o.checkpoint_minutes = 5;
   s.script = dir.path("task.sbatch");
-  std::ofstream(s.script) << slurm_batch_script(spec.name, tasks_file, s.jobs_dir, dir.path("%A_%a.log"), 2, o);
+  std::ofstream(s.script) << slurm_batch_script(spec.name, tasks_file, s.jobs_dir, points, dir.path("%A_%a.log"), 2, o);
   return s;
 }
 
@@ -137,7 +143,7 @@ TEST(SlurmBatchScript, RunsItsLineOfJobsAndRecordsEachExitStatus) {
   Store store(dir.path("c.sqlite"), Store::Access::Write);
   const CampaignSpec spec = parse_campaign(tiny_campaign("c", 1));
   std::vector<Job> jobs = expand(spec);
-  const std::string line0 = jobs[0].id + " " + jobs[1].id, line1 = jobs[2].id + " " + jobs[3].id;
+  const std::string line0 = entry(jobs[0]) + " " + entry(jobs[1]), line1 = entry(jobs[2]) + " " + entry(jobs[3]);
   ScriptSetup s = write_script(store, dir, spec, line0 + "\n" + line1 + "\n");
   const std::string script_text = read_text(s.script);
   EXPECT_NE(script_text.find("#SBATCH --array=0-1\n"), std::string::npos);
@@ -147,9 +153,13 @@ TEST(SlurmBatchScript, RunsItsLineOfJobsAndRecordsEachExitStatus) {
   ASSERT_EQ(wait_exit(start_task(s.script, 1)), 0);
   for (int k : {2, 3}) {
     EXPECT_TRUE(fs::exists(store.job_dir(jobs[k].id) + "/summary.json"));
-    EXPECT_EQ(read_text(store.job_dir(jobs[k].id) + "/exit_status"), "0\n");
+    EXPECT_EQ(read_text(store.job_dir(jobs[k].id) + "/exit_status"), "0 7_1\n");
+    // The run made its scene from the state point's and the job's seed: the job's own scene.
+    nlohmann::json scene = nlohmann::json::parse(read_text(store.job_dir(jobs[k].id) + "/scene.json"));
+    normalize_scene(scene);
+    EXPECT_EQ(job_id(scene), jobs[k].id);
   }
-  for (int k : {0, 1}) EXPECT_FALSE(fs::exists(store.job_dir(jobs[k].id) + "/summary.json"));  // task 0's
+  for (int k : {0, 1}) EXPECT_FALSE(fs::exists(store.job_dir(jobs[k].id)));  // task 0's
   // A finished job is not run again: its exit status is not rewritten.
   fs::remove(store.job_dir(jobs[2].id) + "/exit_status");
   ASSERT_EQ(wait_exit(start_task(s.script, 1)), 0);
@@ -172,7 +182,7 @@ TEST(SlurmBatchScript, SigtermToTheTaskShellCheckpointsTheRun) {
   Store store(dir.path("c.sqlite"), Store::Access::Write);
   const CampaignSpec spec = parse_campaign(tiny_campaign("c", 1, 400.0, {0.001}));  // a run of about 20 s
   const std::vector<Job> jobs = expand(spec);
-  ScriptSetup s = write_script(store, dir, spec, jobs[0].id + " " + jobs[1].id + "\n\n");
+  ScriptSetup s = write_script(store, dir, spec, entry(jobs[0]) + " " + entry(jobs[1]) + "\n\n");
   const pid_t task = start_task(s.script, 0);
   const std::string d = store.job_dir(jobs[0].id);
   const auto t0 = std::chrono::steady_clock::now();
@@ -181,11 +191,36 @@ TEST(SlurmBatchScript, SigtermToTheTaskShellCheckpointsTheRun) {
   ASSERT_TRUE(fs::exists(d + "/progress.json")) << "the run did not start";
   ::kill(task, SIGTERM);
   EXPECT_EQ(wait_exit(task), 0);
-  EXPECT_EQ(read_text(d + "/exit_status"), "143\n");  // stopped by SIGTERM, after its checkpoint
+  EXPECT_EQ(read_text(d + "/exit_status"), "143 7_0\n");  // stopped by SIGTERM, after its checkpoint
   EXPECT_TRUE(fs::exists(d + "/checkpoint.bin"));
   EXPECT_FALSE(fs::exists(d + "/summary.json"));
   EXPECT_FALSE(fs::exists(store.job_dir(jobs[1].id) + "/exit_status"));  // the task stopped, not reached
   EXPECT_TRUE(can_resume(d));
+}
+
+}  // namespace
+}  // namespace grains::campaign
+
+namespace grains::campaign {
+namespace {
+
+TEST(SlurmBatchScript, RunSeedOptionIsTheRunOfTheSceneWithThatSeed) {
+  // What an array task relies on: `grains run POINT --seed S` is the run of POINT with seed S.
+  ScratchDir dir("slurm");
+  nlohmann::json scene = testing::tiny_scene();
+  scene["particles"]["seed"] = 1;
+  testing::write_json(dir.path("point.json"), scene);
+  scene["particles"]["seed"] = 5;
+  testing::write_json(dir.path("seed5.json"), scene);
+  ASSERT_EQ(testing::run_grains({"run", dir.path("point.json"), "--seed", "5", "--out", dir.path("a"), "-q"}, dir.path("a")), 0);
+  ASSERT_EQ(testing::run_grains({"run", dir.path("seed5.json"), "--out", dir.path("b"), "-q"}, dir.path("b")), 0);
+  const nlohmann::json a = nlohmann::json::parse(read_text(dir.path("a/summary.json")));
+  const nlohmann::json b = nlohmann::json::parse(read_text(dir.path("b/summary.json")));
+  EXPECT_EQ(a["scene"]["particles"]["seed"], 5);
+  for (const char* q : {"mu", "phi", "sigma_xy", "z"}) EXPECT_EQ(a[q]["mean"], b[q]["mean"]) << q;
+  std::string err;
+  EXPECT_EQ(testing::run_grains({"run", "--resume", dir.path("a"), "--seed", "5"}, dir.path("c"), nullptr, &err), 2);
+  EXPECT_NE(err.find("--seed"), std::string::npos) << err;
 }
 
 }  // namespace
