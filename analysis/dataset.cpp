@@ -6,6 +6,8 @@
 #include <fstream>
 #include <map>
 #include <set>
+#include <iomanip>
+#include <sstream>
 
 #include "campaign/job_identity.hpp"
 #include "core/error.hpp"
@@ -68,8 +70,66 @@ Store open_store(const std::string& path) {
   }
 }
 
+std::vector<ProtocolCheck> protocol_checks(Store& store, const Selection& sel) {
+  check_campaign(store, sel);
+  static const std::set<std::string> curve_quantities = {"phi", "mu", "inertial_number", "sigma_yy", "sigma_xy",
+                                                         "shear_rate"};
+  const std::string sql =
+      "SELECT j.job_id, j.state_point_id, j.seed, json_extract(sp.scene, '$.protocol'), s.summary "
+      "FROM jobs j JOIN state_points sp ON sp.state_point_id = j.state_point_id "
+      "JOIN job_summaries s ON s.job_id = j.job_id WHERE j.state = 'done' "
+      "AND json_extract(sp.scene, '$.protocol.type') IN ('fixed_normal_stress', 'fixed_shear_stress')" +
+      campaign_filter(sel, "j.job_id") + " ORDER BY j.state_point_id, j.seed";
+  Statement st = store.db().prepare(sql);
+  if (sel.campaign) st.bind(1, *sel.campaign);
+  std::vector<ProtocolCheck> out;
+  while (st.step()) {
+    ProtocolCheck c;
+    c.job_id = st.text(0);
+    c.state_point_id = st.text(1);
+    c.seed = static_cast<std::uint64_t>(st.integer(2));
+    const nlohmann::json protocol = nlohmann::json::parse(st.text(3));
+    const nlohmann::json summary = nlohmann::json::parse(st.text(4));
+    c.protocol = protocol.value("type", "");
+    c.quantity = c.protocol == "fixed_normal_stress" ? "sigma_yy" : "sigma_xy";
+    c.set_point = number_at(protocol, c.quantity.c_str());
+    if (summary.contains(c.quantity) && summary[c.quantity].is_object()) {
+      const nlohmann::json& q = summary[c.quantity];
+      if (q.contains("mean") && q["mean"].is_number()) c.mean = q["mean"].get<double>();
+      if (q.contains("stderr") && q["stderr"].is_number()) c.stderr_ = q["stderr"].get<double>();
+    }
+    if (summary.contains("drifting") && summary["drifting"].is_array())
+      for (const auto& d : summary["drifting"])
+        if (d.is_string() && curve_quantities.count(d.get<std::string>())) c.drifting.push_back(d.get<std::string>());
+    std::ostringstream why;
+    why << std::setprecision(3);
+    const double off = c.mean / c.set_point - 1;
+    if (!std::isfinite(off)) {
+      why << c.quantity << " has no measured mean";
+    } else if (std::fabs(off) > kSetPointTolerance &&
+               !(std::fabs(c.mean - c.set_point) <= kSetPointSigmas * (std::isfinite(c.stderr_) ? c.stderr_ : 0.0))) {
+      why << c.quantity << " = " << c.mean << " +- " << c.stderr_ << " is " << (off > 0 ? "+" : "") << 100 * off
+          << " % off its set point " << c.set_point << " (more than 1 % and "
+          << (c.stderr_ > 0 ? std::fabs(c.mean - c.set_point) / c.stderr_ : INFINITY) << " standard errors)";
+    }
+    if (!c.drifting.empty()) {
+      if (why.tellp() > 0) why << "; ";
+      why << "still drifting:";
+      for (const std::string& d : c.drifting) why << " " << d;
+    }
+    c.reason = why.str();
+    c.held = c.reason.empty();
+    out.push_back(std::move(c));
+  }
+  return out;
+}
+
 std::vector<StatePoint> load_state_points(Store& store, const Selection& sel) {
   check_campaign(store, sel);
+  std::set<std::string> unheld;
+  if (!sel.keep_unheld)
+    for (const ProtocolCheck& c : protocol_checks(store, sel))
+      if (!c.held) unheld.insert(c.job_id);
   const std::string sql =
       "SELECT j.job_id, j.state_point_id, sp.scene, r.quantity, r.mean, r.stderr "
       "FROM jobs j JOIN state_points sp ON sp.state_point_id = j.state_point_id "
@@ -88,6 +148,7 @@ std::vector<StatePoint> load_state_points(Store& store, const Selection& sel) {
   std::vector<std::string> order;
   while (st.step()) {
     const std::string job = st.text(0), sp = st.text(1);
+    if (unheld.count(job)) continue;
     auto it = acc.find(sp);
     if (it == acc.end()) {
       Acc a;
@@ -109,7 +170,9 @@ std::vector<StatePoint> load_state_points(Store& store, const Selection& sel) {
   }
   if (acc.empty())
     throw InputError("no finished jobs in " + store.path() + (sel.campaign ? " for campaign " + *sel.campaign : "") +
-                     " (grains campaign status shows what is pending or failed)");
+                     (unheld.empty() ? std::string(" (grains campaign status shows what is pending or failed)")
+                                     : " that held their protocol (" + std::to_string(unheld.size()) +
+                                           " did not: grains analyse --what protocol)"));
 
   std::vector<StatePoint> out;
   std::set<std::string> materials;

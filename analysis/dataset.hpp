@@ -9,6 +9,8 @@
 //
 // All problems (no such file, no finished jobs, a campaign the store does not hold, no time
 // series kept, a column the time series lacks) throw InputError naming what is missing.
+#include <cmath>
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
@@ -20,7 +22,26 @@ namespace grains::analysis {
 
 struct Selection {
   std::optional<std::string> campaign;  // only this campaign's jobs
+  bool keep_unheld = false;             // keep jobs that did not hold their protocol (protocol_checks)
 };
+
+// Whether a finished job held its protocol (issue 15): a fixed-Sigma_yy job (fixed-Sigma_xy: its
+// Sigma_xy) whose mean is off its set point by more than 1 % AND by more than two of its
+// standard errors, or that still drifts in a quantity of the curves (phi, mu, I, Sigma_yy,
+// Sigma_xy, shear rate), did not. Such jobs are left out of the state points (and so of every
+// curve, slope and window) unless Selection::keep_unheld; `grains analyse` lists them with the
+// reason. Fixed-volume jobs have nothing to hold and are not listed.
+struct ProtocolCheck {
+  std::string job_id, state_point_id, protocol, quantity;  // quantity: the one held (sigma_yy, sigma_xy)
+  std::uint64_t seed = 0;
+  double set_point = NAN, mean = NAN, stderr_ = NAN;
+  std::vector<std::string> drifting;  // of the curve quantities
+  bool held = true;
+  std::string reason;  // why not held
+};
+inline constexpr double kSetPointTolerance = 0.01;  // relative
+inline constexpr double kSetPointSigmas = 2.0;
+std::vector<ProtocolCheck> protocol_checks(campaign::Store& store, const Selection& selection);
 
 // Opens an existing store read-only (InputError when it is missing or not a grains store).
 campaign::Store open_store(const std::string& path);

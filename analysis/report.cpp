@@ -32,6 +32,29 @@ double ashman_d(const MixtureFit& two) {
   return std::fabs(b.mean - a.mean) / std::sqrt(0.5 * (a.sigma * a.sigma + b.sigma * b.sigma));
 }
 
+std::vector<Section> protocol_sections(campaign::Store& store, const AnalysisOptions& o) {
+  const std::vector<ProtocolCheck> checks = protocol_checks(store, o.selection);
+  Section s;
+  s.name = "protocol";
+  s.title = "fixed-stress jobs that did not hold their protocol" +
+            std::string(o.selection.keep_unheld ? " (kept in the curves: --keep-unheld)" : " (left out of every curve)");
+  s.columns = {"job", "state_point", "protocol", "seed", "set_point", "measured", "off_percent", "reason"};
+  std::size_t held = 0;
+  for (const ProtocolCheck& c : checks) {
+    if (c.held) {
+      ++held;
+      continue;
+    }
+    s.rows.push_back({Cell::str(c.job_id.substr(0, 12)), Cell::str(c.state_point_id.substr(0, 12)), Cell::str(c.protocol),
+                      Cell::num(static_cast<double>(c.seed)), Cell::num(c.set_point), Cell::val({c.mean, c.stderr_}),
+                      Cell::num(100 * (c.mean / c.set_point - 1)), Cell::str(c.reason)});
+  }
+  s.notes.push_back(std::to_string(held) + " of " + std::to_string(checks.size()) +
+                    " fixed-stress jobs held their protocol: mean within 1 % of the set point or within 2 standard "
+                    "errors of it, and no drift in phi, mu, I, sigma_yy, sigma_xy or the shear rate");
+  return {s};
+}
+
 std::vector<Section> bistability_sections(campaign::Store& store, const AnalysisOptions& o) {
   const std::vector<BistabilityResult> results = analyse_bistability(store, o.selection, o.bistability);
   Section s;
@@ -239,11 +262,12 @@ std::vector<Section> run_analyses(campaign::Store& store, const AnalysisOptions&
   for (const std::string& w : o.what) {
     std::vector<Section> got;
     try {
-      if (w == "bistability") got = bistability_sections(store, o);
+      if (w == "protocol") got = protocol_sections(store, o);
+      else if (w == "bistability") got = bistability_sections(store, o);
       else if (w == "reconstruction") got = reconstruction_sections(store, o);
       else if (w == "slopes") got = slope_sections(store, o);
       else if (w == "banding") got = banding_sections(store, o);
-      else throw InputError("unknown analysis '" + w + "'; allowed: bistability, reconstruction, slopes, banding");
+      else throw InputError("unknown analysis '" + w + "'; allowed: protocol, bistability, reconstruction, slopes, banding");
     } catch (const InputError& e) {
       if (alone) throw;
       Section s;

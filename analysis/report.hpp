@@ -35,7 +35,7 @@ struct Section {
 };
 
 struct AnalysisOptions {
-  std::vector<std::string> what = {"bistability", "reconstruction", "slopes", "banding"};
+  std::vector<std::string> what = {"protocol", "bistability", "reconstruction", "slopes", "banding"};
   Selection selection;
   std::vector<double> phi_targets;  // empty: default_phi_targets
   BistabilityOptions bistability;

@@ -18,6 +18,7 @@ struct AnalyseArgs {
   std::vector<double> phi;
   std::vector<std::string> protocols = {"fixed_volume"};
   int bootstrap = 200;
+  bool keep_unheld = false;
 };
 
 struct PlotArgs {
@@ -26,6 +27,7 @@ struct PlotArgs {
   std::vector<double> phi;
   double shear_rate = 0;
   std::vector<std::string> protocols = {"fixed_volume"};
+  bool keep_unheld = false;
 };
 
 BistabilityOptions bistability_options(const std::string& criterion, const std::vector<std::string>& protocols,
@@ -48,6 +50,7 @@ int analyse(const AnalyseArgs& a) {
   AnalysisOptions o;
   if (a.what != "all") o.what = {a.what};
   if (!a.campaign.empty()) o.selection.campaign = a.campaign;
+  o.selection.keep_unheld = a.keep_unheld;
   o.phi_targets = a.phi;
   o.bistability = bistability_options(a.criterion, a.protocols, a.quantity, a.bootstrap);
   o.job = a.job;
@@ -67,6 +70,7 @@ int plot(const PlotArgs& a) {
   o.figure = a.figure;
   o.out = a.out;
   if (!a.campaign.empty()) o.selection.campaign = a.campaign;
+  o.selection.keep_unheld = a.keep_unheld;
   o.phi_targets = a.phi;
   o.job = a.job;
   o.axis = a.axis;
@@ -90,11 +94,14 @@ void add_analysis_commands(CLI::App& app, Action& action) {
       "(fixed-volume curves from fixed-Sigma_yy data), slopes (sign windows and the dSigma_yy/dgdot|phi check), banding");
   an->alias("analyze");
   an->add_option("db", a->db, "SQLite store of a campaign (results/<name>.sqlite)")->required();
-  an->add_option("--what,-w", a->what, "all (default), bistability, reconstruction, slopes or banding")
-      ->check(CLI::IsMember({"all", "bistability", "reconstruction", "slopes", "banding"}));
+  an->add_option("--what,-w", a->what, "all (default), protocol, bistability, reconstruction, slopes or banding")
+      ->check(CLI::IsMember({"all", "protocol", "bistability", "reconstruction", "slopes", "banding"}));
+  an->add_flag("--keep-unheld", a->keep_unheld,
+               "keep fixed-stress jobs that missed their set point (> 1 % and > 2 standard errors) or still drift "
+               "(default: left out, and listed by --what protocol)");
   an->add_option("--format,-f", a->format, "table, csv (one section) or json")->check(CLI::IsMember({"table", "csv", "json"}));
   an->add_option("--section", a->section,
-                 "only this table: bistability, reconstruction, direct_comparison, slopes, windows, slope_identity, banding");
+                 "only this table: protocol, bistability, reconstruction, direct_comparison, slopes, windows, slope_identity, banding");
   an->add_option("--campaign", a->campaign, "only this campaign's jobs (a store may hold several)");
   an->add_option("--phi", a->phi, "reconstruction: target volume fractions (default: six across the covered range)")
       ->allow_extra_args(false)  // one value list per option, so DB may follow
@@ -119,6 +126,7 @@ void add_analysis_commands(CLI::App& app, Action& action) {
   pl->add_option("--figure", p->figure, "mu_I, phi_I (dry), mu_J, phi_J (wet), fixed_rate, flow_curves, histograms, timeseries or spacetime")->required();
   pl->add_option("--out,-o", p->out, "output image: .png or .svg")->required();
   pl->add_option("--campaign", p->campaign, "only this campaign's jobs");
+  pl->add_flag("--keep-unheld", p->keep_unheld, "keep fixed-stress jobs that did not hold their protocol (grains analyse --what protocol)");
   pl->add_option("--phi", p->phi,
                  "flow_curves: volume fractions of the reconstructed contours; histograms, timeseries: only state points at these")
       ->allow_extra_args(false)

@@ -5,7 +5,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <set>
 
+#include "analysis/dataset.hpp"
 #include "campaign/campaign_spec.hpp"
 #include "campaign/job_outputs.hpp"
 #include "campaign/store.hpp"
@@ -180,6 +182,60 @@ TEST(AnalysisCli, BistabilityFindsTheBistablePointAndOnlyIt) {
   ASSERT_EQ(cli(dir, {"analyse", db, "--what", "bistability"}, &out), 0);
   EXPECT_NE(out.find("bic"), std::string::npos);
   EXPECT_NE(out.find("±"), std::string::npos);
+}
+
+TEST(AnalysisCli, JobsThatMissedTheirSetPointOrDriftAreLeftOutAndListed) {
+  // Issue 15's rule: off by more than 1 % AND more than 2 standard errors, or drifting in a curve
+  // quantity, and the job is not part of the curves (unless --keep-unheld).
+  ScratchDir dir("analysis");
+  const std::string db = dir.path("held.sqlite");
+  std::vector<Job> jobs;
+  {
+    Store store(db, Store::Access::Write);
+    jobs = register_jobs(store, {{"name", "fns"},
+                                 {"base_scene", base_scene({{"type", "fixed_normal_stress"}, {"sigma_yy", 1e-3}, {"shear_rate", 1e-3}})},
+                                 {"axes", {{{"path", "protocol.sigma_yy"}, {"values", {1e-3, 2e-3}}}}},
+                                 {"seeds", 3}});
+    const ProcessIdentity me = this_process();
+    for (const Job& j : jobs) {
+      const double sp = j.scene["protocol"]["sigma_yy"].get<double>();
+      double mean = sp * 1.004, se = 0.01 * sp;  // held: 0.4 % off
+      nlohmann::json drifting = nlohmann::json::array();
+      if (sp == 1e-3 && j.seed == 2) mean = sp * 1.05, se = 0.01 * sp;  // 5 % and 5 sigma: not held
+      if (sp == 1e-3 && j.seed == 3) mean = sp * 1.05, se = 0.04 * sp;  // 5 % but 1.25 sigma: held
+      if (sp == 2e-3 && j.seed == 2) drifting = {"phi"};                 // a curve quantity drifts: not held
+      if (sp == 2e-3 && j.seed == 3) drifting = {"kinetic_energy"};      // not a curve quantity: held
+      const auto claimed = store.claim(j.id, me, 3, false);
+      ASSERT_TRUE(claimed);
+      nlohmann::json summary = {{"outcome", "completed"}, {"n_particles", 1000}, {"scene", j.scene}, {"drifting", drifting}};
+      summary["sigma_yy"] = quantity(mean, se);
+      summary["sigma_xy"] = quantity(0.3 * mean, 0.003 * mean);
+      summary["mu"] = quantity(0.3, 0.003);
+      summary["phi"] = quantity(0.6, 2e-4);
+      summary["shear_rate"] = quantity(1e-3, 0.0);
+      summary["inertial_number"] = quantity(1e-3 / std::sqrt(mean), 1e-5);
+      ASSERT_TRUE(store.finish_done(*claimed, me, summary, Timeseries{}, "measured"));
+    }
+  }
+  std::string out, err;
+  ASSERT_EQ(cli(dir, {"analyse", db, "--what", "protocol", "--format", "json"}, &out, &err), 0) << err;
+  const nlohmann::json j = nlohmann::json::parse(out);
+  const auto& rows = j["protocol"]["rows"];
+  ASSERT_EQ(rows.size(), 2u) << out;
+  std::set<std::string> reasons;
+  for (const auto& r : rows) reasons.insert(r["reason"].get<std::string>());
+  EXPECT_EQ(*reasons.begin(), "sigma_yy = 0.00105 +- 1e-05 is +5 % off its set point 0.001 (more than 1 % and 5 standard errors)");
+  EXPECT_EQ(*reasons.rbegin(), "still drifting: phi");
+  EXPECT_NE(j["protocol"]["notes"].dump().find("4 of 6"), std::string::npos) << j["protocol"].dump();
+
+  Store store(db, Store::Access::Read);
+  grains::analysis::Selection sel;
+  for (bool keep : {false, true}) {
+    sel.keep_unheld = keep;
+    const auto points = grains::analysis::load_state_points(store, sel);
+    ASSERT_EQ(points.size(), 2u);
+    for (const auto& p : points) EXPECT_EQ(p.realisations, keep ? 3 : 2) << p.set_sigma_yy;
+  }
 }
 
 TEST(AnalysisCli, ReconstructionMatchesTheDirectRunsAndSlopesHaveTheModelsSigns) {
