@@ -33,7 +33,7 @@
 #include <string>
 #include <vector>
 
-#include "contact/contact_forces.hpp"
+#include "forces/contact_forces.hpp"
 #include "core/error.hpp"
 #include "integrate/velocity_verlet.hpp"
 #include "io/checkpoint.hpp"

@@ -4,7 +4,7 @@ add_library(grains_engine
   core/simd.cpp
   state/particles.cpp
   neighbor/neighbor_list.cpp
-  contact/contact_forces.cpp
+  forces/contact_forces.cpp
   lubrication/squeeze_lubrication.cpp
   lubrication/tangential_lubrication.cpp
   lubrication/lubrication_kernels.cpp
@@ -39,15 +39,15 @@ target_link_libraries(grains_engine PUBLIC OpenMP::OpenMP_CXX nlohmann_json::nlo
 # compiled for AVX-512 and entered only when the CPU has it (core/simd.cpp checks at run time):
 # the library stays portable to any x86-64. No FMA contraction in those loops, so their scalar
 # and vector paths agree bit for bit.
-set_source_files_properties(contact/contact_forces.cpp integrate/velocity_verlet.cpp lubrication/lubrication_kernels.cpp
+set_source_files_properties(forces/contact_forces.cpp integrate/velocity_verlet.cpp lubrication/lubrication_kernels.cpp
                             PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
 include(CheckCXXCompilerFlag)
 check_cxx_compiler_flag("-mavx512f -mavx512dq -mavx512vl" GRAINS_CXX_HAS_AVX512)
 if(GRAINS_CXX_HAS_AVX512 AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64")
-  target_sources(grains_engine PRIVATE contact/pair_loop_avx512.cpp integrate/velocity_verlet_avx512.cpp
+  target_sources(grains_engine PRIVATE forces/pair_loop_avx512.cpp integrate/velocity_verlet_avx512.cpp
                  lubrication/lubrication_kernels_avx512.cpp)
   # (GCC 12 warns falsely about the undefined registers inside its own intrinsics.)
-  set_source_files_properties(contact/pair_loop_avx512.cpp integrate/velocity_verlet_avx512.cpp
+  set_source_files_properties(forces/pair_loop_avx512.cpp integrate/velocity_verlet_avx512.cpp
                               lubrication/lubrication_kernels_avx512.cpp PROPERTIES
                               COMPILE_OPTIONS "-mavx512f;-mavx512dq;-mavx512vl;-ffp-contract=off;-Wno-maybe-uninitialized;-Wno-uninitialized")
   target_compile_definitions(grains_engine PRIVATE GRAINS_HAVE_AVX512_KERNEL)

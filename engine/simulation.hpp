@@ -7,7 +7,7 @@
 // over dt/2: lubrication.implicit_solve).
 #include <memory>
 
-#include "contact/contact_forces.hpp"
+#include "forces/contact_forces.hpp"
 #include "contact/hookean_contact.hpp"
 #include "io/binary_io.hpp"
 #include "lubrication/squeeze_lubrication.hpp"

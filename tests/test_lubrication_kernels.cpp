@@ -15,7 +15,7 @@
 #include <sstream>
 #include <string>
 
-#include "contact/contact_forces.hpp"
+#include "forces/contact_forces.hpp"
 #include "lubrication/lubrication_kernels.hpp"
 #include "lubrication/squeeze_lubrication.hpp"
 #include "simulation.hpp"

@@ -15,7 +15,7 @@
 #include <limits>
 #include <map>
 
-#include "contact/contact_forces.hpp"
+#include "forces/contact_forces.hpp"
 #include "core/random.hpp"
 #include "integrate/velocity_verlet.hpp"
 #include "io/binary_io.hpp"

@@ -1,6 +1,6 @@
 #pragma once
 // Short names for the AVX-512 operations the vector kernels are written in. Include only from
-// translation units compiled for AVX-512 (contact/pair_loop_avx512.cpp,
+// translation units compiled for AVX-512 (forces/pair_loop_avx512.cpp,
 // lubrication/lubrication_kernels_avx512.cpp, integrate/velocity_verlet_avx512.cpp): the
 // functions are in an unnamed namespace, so each of them has its own copy and none can reach a
 // portable caller through the linker.

@@ -1,7 +1,7 @@
 #pragma once
 // The contract between the integrator (velocity_verlet.cpp, portable) and its AVX-512 loops
 // (velocity_verlet_avx512.cpp, compiled with -mavx512f -mavx512dq -mavx512vl and entered only
-// when the CPU has them). Plain data only, as in contact/pair_loop.hpp: the AVX-512 translation
+// when the CPU has them). Plain data only, as in forces/pair_loop.hpp: the AVX-512 translation
 // unit must not instantiate inline code that the portable ones share.
 #include <cstddef>
 

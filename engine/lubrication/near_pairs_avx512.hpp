@@ -2,7 +2,7 @@
 // The selection of the pairs in lubrication range and the values the lubrication keeps for them,
 // on 8 listed pairs at a time: shared by the lubrication's own AVX-512 screen
 // (lubrication_kernels_avx512.cpp) and the AVX-512 contact kernel that lists them on the way
-// (contact/pair_loop_avx512.cpp), so that both make the same choice with the same operations.
+// (forces/pair_loop_avx512.cpp), so that both make the same choice with the same operations.
 // Include only from translation units compiled for AVX-512 (the code is in an unnamed
 // namespace: each of them has its own copy, none reaches a portable caller).
 #include <immintrin.h>

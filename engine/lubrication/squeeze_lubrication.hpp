@@ -24,8 +24,8 @@
 #include <utility>
 #include <vector>
 
-#include "contact/contact_forces.hpp"
 #include "core/simd.hpp"
+#include "core/tensor3.hpp"
 #include "lubrication/lubrication_kernels.hpp"
 #include "neighbor/neighbor_list.hpp"
 #include "state/lees_edwards_box.hpp"

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "contact/observed_pair_loop.hpp"
+#include "forces/observed_pair_loop.hpp"
 
 namespace grains {
 

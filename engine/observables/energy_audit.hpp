@@ -11,7 +11,7 @@
 // stress is evaluated every step. A scene that does not ask pays nothing.
 #include <nlohmann/json.hpp>
 
-#include "contact/contact_forces.hpp"
+#include "forces/contact_forces.hpp"
 #include "contact/hookean_contact.hpp"
 #include "neighbor/neighbor_list.hpp"
 #include "state/lees_edwards_box.hpp"

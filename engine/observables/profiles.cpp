@@ -6,7 +6,7 @@
 #include <iomanip>
 #include <numbers>
 
-#include "contact/observed_pair_loop.hpp"
+#include "forces/observed_pair_loop.hpp"
 #include "core/error.hpp"
 #include "stats/block_average.hpp"
 #include "stats/gaussian_mixture.hpp"

@@ -29,7 +29,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "contact/contact_forces.hpp"
+#include "forces/contact_forces.hpp"
 #include "contact/hookean_contact.hpp"
 #include "io/binary_io.hpp"
 #include "neighbor/neighbor_list.hpp"

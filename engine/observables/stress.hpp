@@ -5,7 +5,7 @@
 // compression; LAMMPS: Sigma_xy = -P_xy, Sigma_yy = P_yy).
 #include <array>
 
-#include "contact/contact_forces.hpp"
+#include "forces/contact_forces.hpp"
 #include "state/lees_edwards_box.hpp"
 #include "state/particles.hpp"
 

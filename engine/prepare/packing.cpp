@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "contact/contact_forces.hpp"
+#include "forces/contact_forces.hpp"
 #include "core/random.hpp"
 #include "integrate/velocity_verlet.hpp"
 #include "neighbor/neighbor_list.hpp"

@@ -12,7 +12,7 @@
 #include <cmath>
 #include <cstdint>
 
-#include "contact/contact_forces.hpp"
+#include "forces/contact_forces.hpp"
 #include "contact/hookean_contact.hpp"
 #include "neighbor/neighbor_list.hpp"
 #include "state/lees_edwards_box.hpp"

@@ -18,7 +18,7 @@
 
 #include <cstdint>
 
-#include "contact/pair_loop.hpp"
+#include "forces/pair_loop.hpp"
 #include "core/avx512_ops.hpp"
 #include "lubrication/near_pairs_avx512.hpp"
 

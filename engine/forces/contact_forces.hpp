@@ -21,16 +21,17 @@
 #include <vector>
 
 #include "contact/hookean_contact.hpp"
-#include "contact/pair_loop.hpp"
+#include "forces/pair_loop.hpp"
 #include "core/simd.hpp"
+#include "core/tensor3.hpp"
 #include "neighbor/neighbor_list.hpp"
 #include "state/lees_edwards_box.hpp"
 #include "state/particles.hpp"
 
 namespace grains {
 
-// Sum over contacts of x_ij (x) F_ij (row index: component of x_ij), not yet divided by V.
-using Tensor3 = std::array<double, 9>;
+// Virials (core/tensor3.hpp): sum over contacts of x_ij (x) F_ij (row index: component of
+// x_ij), not yet divided by V.
 
 struct ContactStepStats {
   Tensor3 virial{};          // filled only when requested

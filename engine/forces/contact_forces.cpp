@@ -1,4 +1,4 @@
-#include "contact/contact_forces.hpp"
+#include "forces/contact_forces.hpp"
 
 #include <omp.h>
 
