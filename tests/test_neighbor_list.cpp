@@ -1,5 +1,8 @@
 // Lees-Edwards boundaries and the Verlet list: minimum image, crossings, the list against
 // brute force at arbitrary offsets (and in (i, j) order), rebuild safety under shear, history across rebuilds.
+#include <algorithm>
+#include <numeric>
+#include <random>
 #include <gtest/gtest.h>
 
 #include <map>
@@ -166,17 +169,34 @@ TEST(NeighborList, HistorySurvivesRebuildsAndResorting) {
   };
   const auto before = springs();
   ASSERT_GT(before.size(), 100u);
-  // Scramble the particle order, rebuild: the same pairs carry the same springs.
+  // Scramble the particle order (a seeded shuffle), with the list's pair indices moved along,
+  // so the list still names the same pairs; then rebuild in that scrambled order and again
+  // sorted: the same pairs carry the same springs each time.
   ParticleState& p = sim.particles();
+  NeighborList& list = sim.neighbors();
   std::vector<std::int32_t> order(p.size());
-  for (std::size_t k = 0; k < order.size(); ++k) order[k] = static_cast<std::int32_t>(order.size() - 1 - k);
-  // Pairs refer to indices: rebuild from the permuted state needs the old list's ids, so
-  // permute through a build (which reads ids before sorting).
-  sim.neighbors().sort_particles = true;
-  sim.neighbors().build(p, sim.box(), 1);
+  std::iota(order.begin(), order.end(), 0);
+  std::mt19937 rng(20261220);
+  std::shuffle(order.begin(), order.end(), rng);
+  std::vector<std::int32_t> new_index(order.size());
+  for (std::size_t k = 0; k < order.size(); ++k) new_index[order[k]] = static_cast<std::int32_t>(k);
+  const std::vector<std::int32_t> ids_before = p.id;
+  p.permute(order);
+  for (std::size_t k = 0; k < order.size(); ++k) ASSERT_EQ(p.id[k], ids_before[order[k]]);
+  for (std::size_t k = 0; k < list.size(); ++k) {
+    list.pair_i[k] = new_index[list.pair_i[k]];
+    list.pair_j[k] = new_index[list.pair_j[k]];
+  }
+  EXPECT_EQ(springs(), before);  // the remapped list, before any rebuild
+  std::size_t moved = 0;
+  for (std::size_t k = 0; k < order.size(); ++k) moved += order[k] != static_cast<std::int32_t>(k);
+  EXPECT_GT(moved, order.size() * 9 / 10) << "the shuffle should move nearly every particle";
+  list.sort_particles = false;
+  list.build(p, sim.box(), 1);  // built in the scrambled order
   EXPECT_EQ(springs(), before);
-  sim.neighbors().sort_particles = false;
-  sim.neighbors().build(p, sim.box(), 2);
+  for (std::size_t k = 0; k < order.size(); ++k) ASSERT_EQ(p.id[k], ids_before[order[k]]) << "not resorted";
+  list.sort_particles = true;
+  list.build(p, sim.box(), 2);  // and sorted again
   EXPECT_EQ(springs(), before);
 }
 

@@ -146,7 +146,16 @@ TEST_F(CampaignFaults, KilledAtRandomMomentsAndResumedEqualsAStraightRun) {
 TEST_F(CampaignFaults, TwoCampaignProcessesOnOneDatabaseNeverRunTheSameJob) {
   ScratchDir dir("two");
   const std::string db = dir.path("two.sqlite");
+  // b starts once a holds its first job. a runs one job at a time and its 12 take seconds, b's
+  // start-up a tenth of that, so b has jobs left to take: "both ran jobs" does not rest on
+  // which process the operating system happens to start first.
   GrainsProcess a({"campaign", "run", campaign_, "--db", db, "--jobs", "1", "-q"}, dir.path("a"));
+  const auto t0 = std::chrono::steady_clock::now();
+  while (count_now(db, "SELECT count(*) FROM job_runs") < 1) {
+    ASSERT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(60)) << "a never claimed a job";
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  ASSERT_LT(count_now(db, "SELECT count(*) FROM jobs WHERE state = 'done'"), 6) << "a ran too far before b started";
   GrainsProcess b({"campaign", "run", campaign_, "--db", db, "--jobs", "1", "-q"}, dir.path("b"));
   ASSERT_EQ(a.wait(), 0) << a.err();
   ASSERT_EQ(b.wait(), 0) << b.err();
