@@ -9,6 +9,7 @@
 #include <iomanip>
 #include <sstream>
 
+#include "campaign/ensemble.hpp"
 #include "campaign/job_identity.hpp"
 #include "core/error.hpp"
 
@@ -187,28 +188,10 @@ std::vector<StatePoint> load_state_points(Store& store, const Selection& sel) {
     StatePoint& p = a.p;
     p.realisations = static_cast<int>(p.job_ids.size());
     auto combine = [&](const char* name) {
-      Value v{NAN, NAN};
       const auto qt = a.q.find(name);
-      if (qt == a.q.end()) return v;
-      double s = 0, s2 = 0;
-      int n = 0;
-      for (const auto& [m, e] : qt->second) {
-        if (!std::isfinite(m)) continue;
-        s += m;
-        s2 += std::isfinite(e) ? e * e : 0.0;
-        ++n;
-      }
-      if (n == 0) return v;
-      v.mean = s / n;
-      double across = 0;
-      if (n >= 2) {
-        double ss = 0;
-        for (const auto& [m, e] : qt->second)
-          if (std::isfinite(m)) ss += (m - v.mean) * (m - v.mean);
-        across = std::sqrt(ss / (n - 1) / n);
-      }
-      v.stderr_ = std::max(across, std::sqrt(s2) / n);
-      return v;
+      if (qt == a.q.end()) return Value{NAN, NAN};
+      const campaign::EnsembleStat e = campaign::ensemble_stat(qt->second, sel.error_rule);
+      return e.n == 0 ? Value{NAN, NAN} : Value{e.mean, e.stderr_.value_or(NAN)};
     };
     p.mu = combine("mu");
     p.inertial_number = combine("inertial_number");

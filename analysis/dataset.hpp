@@ -3,9 +3,9 @@
 // state points of the finished jobs (imposed values from each state point's scene, results
 // from the results table), a job's sampled time series and its banding profiles.
 //
-// Ensemble errors: the mean over realisations, with the larger of the standard error across
-// realisations (sample sd / sqrt(n), n >= 2) and the within-run errors propagated
-// (sqrt(sum se_i^2) / n): two or three seeds alone give a very uncertain scatter.
+// Ensemble errors: campaign::ensemble_stat, the rule `grains query --ensemble` uses too (by
+// default the larger of the standard error across realisations and the within-run errors
+// propagated; Selection::error_rule).
 //
 // All problems (no such file, no finished jobs, a campaign the store does not hold, no time
 // series kept, a column the time series lacks) throw InputError naming what is missing.
@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "analysis/constitutive.hpp"
+#include "campaign/ensemble.hpp"
 #include "campaign/store.hpp"
 
 namespace grains::analysis {
@@ -23,6 +24,7 @@ namespace grains::analysis {
 struct Selection {
   std::optional<std::string> campaign;  // only this campaign's jobs
   bool keep_unheld = false;             // keep jobs that did not hold their protocol (protocol_checks)
+  campaign::EnsembleError error_rule = campaign::EnsembleError::Larger;
 };
 
 // Whether a finished job held its protocol (issue 15): a fixed-Sigma_yy job (fixed-Sigma_xy: its

@@ -19,6 +19,7 @@ struct AnalyseArgs {
   std::vector<std::string> protocols = {"fixed_volume"};
   int bootstrap = 200;
   bool keep_unheld = false;
+  std::string error_rule = "larger";
 };
 
 struct PlotArgs {
@@ -51,6 +52,7 @@ int analyse(const AnalyseArgs& a) {
   if (a.what != "all") o.what = {a.what};
   if (!a.campaign.empty()) o.selection.campaign = a.campaign;
   o.selection.keep_unheld = a.keep_unheld;
+  o.selection.error_rule = campaign::parse_ensemble_error(a.error_rule);
   o.phi_targets = a.phi;
   o.bistability = bistability_options(a.criterion, a.protocols, a.quantity, a.bootstrap);
   o.job = a.job;
@@ -96,6 +98,10 @@ void add_analysis_commands(CLI::App& app, Action& action) {
   an->add_option("db", a->db, "SQLite store of a campaign (results/<name>.sqlite)")->required();
   an->add_option("--what,-w", a->what, "all (default), protocol, bistability, reconstruction, slopes or banding")
       ->check(CLI::IsMember({"all", "protocol", "bistability", "reconstruction", "slopes", "banding"}));
+  an->add_option("--error-rule", a->error_rule,
+                 "ensemble errors: larger (default: max of the scatter across realisations and the runs' own errors) "
+                 "or across (the scatter only), as grains query --ensemble --error-rule")
+      ->check(CLI::IsMember({"larger", "across"}));
   an->add_flag("--keep-unheld", a->keep_unheld,
                "keep fixed-stress jobs that missed their set point (> 1 % and > 2 standard errors) or still drift "
                "(default: left out, and listed by --what protocol)");

@@ -40,7 +40,7 @@ struct CampaignArgs {
 };
 
 struct QueryArgs {
-  std::string db, campaign;
+  std::string db, campaign, error_rule = "larger";
   std::vector<std::string> where, columns;
   bool ensemble = false;
   std::string format = "table";
@@ -324,6 +324,7 @@ int query(const QueryArgs& a) {
   o.where = a.where;
   o.columns = a.columns;
   o.ensemble = a.ensemble;
+  o.error_rule = parse_ensemble_error(a.error_rule);
   o.format = a.format;
   if (!a.campaign.empty()) o.campaign = a.campaign;
   std::cout << format_query(run_query(store, o), a.format);
@@ -428,6 +429,10 @@ void add_campaign_commands(CLI::App& app, Action& action) {
       ->delimiter(',');
   query_cmd->add_flag("--ensemble,-e", q->ensemble,
                       "one row per state point: mean over seeds, standard error across realisations, n");
+  query_cmd->add_option("--error-rule", q->error_rule,
+                        "--ensemble errors: larger (default: max of the scatter across realisations and the runs' own "
+                        "errors, as grains analyse) or across (the scatter only; none for one realisation)")
+      ->check(CLI::IsMember({"larger", "across"}));
   query_cmd->add_option("--format,-f", q->format, "table, csv or json")->check(CLI::IsMember({"table", "csv", "json"}));
   query_cmd->add_option("--campaign", q->campaign, "only this campaign's jobs (a store may hold several)");
   query_cmd->callback([&action, q] { action = [q] { return query(*q); }; });

@@ -10,6 +10,7 @@ add_library(grains_campaign
   process_identity.cpp
   job_process.cpp
   job_directory.cpp
+  ensemble.cpp
   scheduler.cpp
   slurm.cpp
   text_table.cpp

@@ -476,22 +476,14 @@ QueryResult run_query(Store& store, const QueryOptions& options) {
     }
     if (r.source != Source::Quantity && r.source != Source::QuantityField) return jobs.values[rows.front()][index_of(refs, r)];
     const std::size_t idx = index_of(refs, Ref{Source::Quantity, r.key, ""});
-    std::vector<double> x;
+    std::vector<std::pair<double, double>> x;
     for (std::size_t k : rows)
-      if (jobs.values[k][idx].is_number()) x.push_back(jobs.values[k][idx].number());
+      if (jobs.values[k][idx].is_number()) x.emplace_back(jobs.values[k][idx].number(), jobs.values[k][idx].error.value_or(NAN));
     if (x.empty()) return {};
-    double mean = 0;
-    for (double v : x) mean += v;
-    mean /= static_cast<double>(x.size());
-    std::optional<double> sem;
-    if (x.size() > 1) {
-      double ss = 0;
-      for (double v : x) ss += (v - mean) * (v - mean);
-      sem = std::sqrt(ss / static_cast<double>(x.size() - 1) / static_cast<double>(x.size()));
-    }
-    if (r.source == Source::QuantityField && r.field == "stderr") return sem ? real_cell(*sem) : QueryCell{};
-    QueryCell c = real_cell(mean);
-    if (r.source == Source::Quantity) c.error = sem;
+    const EnsembleStat e = ensemble_stat(x, options.error_rule);
+    if (r.source == Source::QuantityField && r.field == "stderr") return e.stderr_ ? real_cell(*e.stderr_) : QueryCell{};
+    QueryCell c = real_cell(e.mean);
+    if (r.source == Source::Quantity) c.error = e.stderr_;
     return c;
   };
   for (const std::string& sp : order) {

@@ -20,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "campaign/ensemble.hpp"
 #include "campaign/store.hpp"
 
 namespace grains::campaign {
@@ -28,6 +29,7 @@ struct QueryOptions {
   std::vector<std::string> where;    // each may hold several filters joined by "and" or ","
   std::vector<std::string> columns;  // empty: the defaults
   bool ensemble = false;
+  EnsembleError error_rule = EnsembleError::Larger;  // --ensemble: the standard error's rule (ensemble.hpp)
   std::string format = "table";      // table | csv | json
   std::optional<std::string> campaign;  // only this campaign's jobs
 };

@@ -147,20 +147,29 @@ CREATE VIEW IF NOT EXISTS job_results AS
   SELECT j.job_id, j.state_point_id, sp.parameters, j.seed, r.quantity, r.mean, r.stderr,
          r.effective_samples, r.correlation_strain, r.converged, r.derived
   FROM results r JOIN jobs j USING (job_id) JOIN state_points sp USING (state_point_id);
--- Averages over the realisations (seeds) of each state point: mean of the job means, the
--- standard error across realisations (sample standard deviation / sqrt(n); NULL for n = 1) and n.
-CREATE VIEW IF NOT EXISTS ensemble AS
+-- Averages over the realisations (seeds) of each state point: mean of the job means, n, and the
+-- standard error by both rules of campaign/ensemble.hpp: stderr = the scatter across realisations
+-- (sample standard deviation / sqrt(n); NULL for n = 1), stderr_larger = max(that, sqrt(sum of
+-- the job errors squared) / n), the rule `grains query --ensemble` and `grains analyse` use by
+-- default. (Dropped and made again when a store is opened for writing, so older stores get it.)
+DROP VIEW IF EXISTS ensemble;
+CREATE VIEW ensemble AS
   WITH m AS (
-    SELECT j.state_point_id, r.quantity, count(r.mean) AS n, avg(r.mean) AS mean
+    SELECT j.state_point_id, r.quantity, count(r.mean) AS n, avg(r.mean) AS mean,
+           sqrt(total(coalesce(r.stderr, 0) * coalesce(r.stderr, 0))) / count(r.mean) AS within
     FROM results r JOIN jobs j USING (job_id)
+    WHERE r.mean IS NOT NULL
     GROUP BY j.state_point_id, r.quantity)
-  SELECT m.state_point_id, sp.parameters, m.quantity, m.n, m.mean,
-         CASE WHEN m.n > 1 THEN
-           sqrt(sum((r.mean - m.mean) * (r.mean - m.mean)) / (m.n - 1) / m.n) END AS stderr
-  FROM m JOIN state_points sp USING (state_point_id)
-         JOIN jobs j ON j.state_point_id = m.state_point_id
-         JOIN results r ON r.job_id = j.job_id AND r.quantity = m.quantity
-  GROUP BY m.state_point_id, m.quantity;
+  SELECT state_point_id, parameters, quantity, n, mean, stderr,
+         max(coalesce(stderr, 0), within) AS stderr_larger
+  FROM (
+    SELECT m.state_point_id, sp.parameters, m.quantity, m.n, m.mean, m.within,
+           CASE WHEN m.n > 1 THEN
+             sqrt(sum((r.mean - m.mean) * (r.mean - m.mean)) / (m.n - 1) / m.n) END AS stderr
+    FROM m JOIN state_points sp USING (state_point_id)
+           JOIN jobs j ON j.state_point_id = m.state_point_id
+           JOIN results r ON r.job_id = j.job_id AND r.quantity = m.quantity AND r.mean IS NOT NULL
+    GROUP BY m.state_point_id, m.quantity);
 -- Job counts per campaign and state.
 CREATE VIEW IF NOT EXISTS campaign_status AS
   SELECT c.campaign, j.state, count(*) AS jobs

@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include "analysis/dataset.hpp"
 #include "campaign/query.hpp"
 #include "campaign/scheduler.hpp"
 #include "campaign_support.hpp"
@@ -110,6 +111,7 @@ TEST_F(CampaignQuery, EnsembleRowsAverageTheSeedsAndMatchTheSqlView) {
   const QueryResult jobs = query(per_job);
   QueryOptions o;
   o.ensemble = true;
+  o.error_rule = EnsembleError::Across;  // the scatter alone: what is computed below and the view's stderr
   o.columns = {"phi,shear_rate,n,mu,I,sigma_yy,mu.stderr"};
   const QueryResult ens = query(o);
   ASSERT_EQ(ens.rows.size(), 4u);
@@ -149,6 +151,50 @@ TEST_F(CampaignQuery, EnsembleRowsAverageTheSeedsAndMatchTheSqlView) {
   for (const auto& row : query(o).rows) EXPECT_EQ(row[2].integer, 2);
   o.where = {"mu>" + std::to_string(ens.rows[1][3].number() - 1e-9), "phi=0.56"};
   for (const auto& row : query(o).rows) EXPECT_GT(row[3].number(), ens.rows[1][3].number() - 1e-9);
+}
+
+TEST_F(CampaignQuery, EnsembleRowsAreTheNumbersTheAnalysesUse) {
+  // One function (campaign/ensemble.hpp) for both: query --ensemble and the state points every
+  // analysis and figure reads give the same mean and error, under either rule.
+  Store store(db_, Store::Access::Read);
+  for (const EnsembleError rule : {EnsembleError::Larger, EnsembleError::Across}) {
+    QueryOptions o;
+    o.ensemble = true;
+    o.error_rule = rule;
+    o.columns = {"phi,shear_rate,n,mu,I,sigma_yy,z"};
+    const QueryResult ens = query(o);
+    grains::analysis::Selection sel;
+    sel.error_rule = rule;
+    const auto points = grains::analysis::load_state_points(store, sel);
+    ASSERT_EQ(points.size(), ens.rows.size());
+    for (const auto& row : ens.rows) {
+      const auto p = std::find_if(points.begin(), points.end(), [&](const auto& sp) {
+        return sp.set_phi == row[0].number() && sp.set_shear_rate == row[1].number();
+      });
+      ASSERT_NE(p, points.end());
+      EXPECT_EQ(row[2].integer, p->realisations);
+      const grains::analysis::Value* values[] = {&p->mu, &p->inertial_number, &p->sigma_yy, &p->z};
+      for (int q = 0; q < 4; ++q) {
+        EXPECT_EQ(row[3 + q].number(), values[q]->mean) << ens.columns[3 + q].label;
+        ASSERT_TRUE(row[3 + q].error);
+        EXPECT_EQ(*row[3 + q].error, values[q]->stderr_) << ens.columns[3 + q].label << " " << ensemble_error_name(rule);
+      }
+    }
+  }
+  // And the view's stderr_larger is the default rule.
+  Database db(db_, Database::Mode::ReadOnly);
+  QueryOptions o;
+  o.ensemble = true;
+  o.columns = {"phi,shear_rate,mu"};
+  for (const auto& row : query(o).rows) {
+    Statement st = db.prepare(
+        "SELECT stderr_larger FROM ensemble WHERE quantity = 'mu' "
+        "AND abs(json_extract(parameters, '$.\"protocol.phi\"') - ?) < 1e-12 "
+        "AND abs(json_extract(parameters, '$.\"protocol.shear_rate\"') - ?) < 1e-12");
+    st.bind(1, row[0].number()).bind(2, row[1].number());
+    ASSERT_TRUE(st.step());
+    EXPECT_NEAR(st.real(0), *row[2].error, 1e-12 * *row[2].error);
+  }
 }
 
 TEST_F(CampaignQuery, OutputsAlignedTablesCsvAndJson) {
