@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "campaign/ensemble.hpp"
+#include "campaign/job_parameters.hpp"
 #include "campaign/job_identity.hpp"
 #include "core/error.hpp"
 
@@ -38,11 +39,6 @@ void check_campaign(Store& store, const Selection& s) {
   std::string list;
   for (const std::string& n : names) list += (list.empty() ? "" : ", ") + n;
   throw InputError("campaign '" + *s.campaign + "' is not in " + store.path() + "; it holds: " + (list.empty() ? "none" : list));
-}
-
-double number_at(const nlohmann::json& o, const char* key) {
-  const auto it = o.find(key);
-  return it != o.end() && it->is_number() ? it->get<double>() : 0.0;
 }
 
 bool has_table(Store& store, const std::string& table) {
@@ -89,11 +85,11 @@ std::vector<ProtocolCheck> protocol_checks(Store& store, const Selection& sel) {
     c.job_id = st.text(0);
     c.state_point_id = st.text(1);
     c.seed = static_cast<std::uint64_t>(st.integer(2));
-    const nlohmann::json protocol = nlohmann::json::parse(st.text(3));
+    const campaign::ProtocolParameters pp = campaign::protocol_parameters(nlohmann::json::parse(st.text(3)));
     const nlohmann::json summary = nlohmann::json::parse(st.text(4));
-    c.protocol = protocol.value("type", "");
-    c.quantity = c.protocol == "fixed_normal_stress" ? "sigma_yy" : "sigma_xy";
-    c.set_point = number_at(protocol, c.quantity.c_str());
+    c.protocol = pp.type;
+    c.quantity = pp.held_stress();
+    c.set_point = pp.held_set_point();
     if (summary.contains(c.quantity) && summary[c.quantity].is_object()) {
       const nlohmann::json& q = summary[c.quantity];
       if (q.contains("mean") && q["mean"].is_number()) c.mean = q["mean"].get<double>();
@@ -155,12 +151,12 @@ std::vector<StatePoint> load_state_points(Store& store, const Selection& sel) {
       Acc a;
       a.p.state_point_id = sp;
       a.scene = nlohmann::json::parse(st.text(2));
-      const nlohmann::json& pr = a.scene["protocol"];
-      a.p.protocol = pr.value("type", "");
-      a.p.set_shear_rate = pr.contains("shear_rate") ? number_at(pr, "shear_rate") : number_at(pr, "initial_shear_rate");
-      a.p.set_sigma_yy = number_at(pr, "sigma_yy");
-      a.p.set_phi = a.p.protocol == "fixed_normal_stress" ? number_at(pr, "start_phi") : number_at(pr, "phi");
-      a.p.set_sigma_xy = number_at(pr, "sigma_xy");
+      const campaign::ProtocolParameters pp = campaign::protocol_parameters(a.scene);
+      a.p.protocol = pp.type;
+      a.p.set_shear_rate = pp.shear_rate;
+      a.p.set_sigma_yy = pp.sigma_yy;
+      a.p.set_phi = pp.phi;
+      a.p.set_sigma_xy = pp.sigma_xy;
       it = acc.emplace(sp, std::move(a)).first;
       order.push_back(sp);
     }

@@ -11,6 +11,7 @@ add_library(grains_campaign
   job_process.cpp
   job_directory.cpp
   ensemble.cpp
+  job_parameters.cpp
   scheduler.cpp
   slurm.cpp
   text_table.cpp

@@ -1,4 +1,5 @@
 #include "campaign/cost_model.hpp"
+#include "campaign/job_parameters.hpp"
 
 #include <unistd.h>
 
@@ -142,7 +143,7 @@ CostModel CostModel::from_json(const nlohmann::json& j, const std::string& sourc
 
 std::optional<JobSteps> job_steps(const nlohmann::json& scene) {
   const double dt = number(scene, "run.dt", NAN);
-  const double rate = number(scene, "protocol.shear_rate", number(scene, "protocol.initial_shear_rate", NAN));
+  const double rate = protocol_parameters(scene).shear_rate;
   if (!(dt > 0) || !(rate > 0)) return std::nullopt;
   JobSteps s;
   // Preparation steps (the engine's defaults when the scene has no preparation object).
