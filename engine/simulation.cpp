@@ -37,7 +37,45 @@ Simulation::Simulation(const Scene& scene)
   }
   if (scene.observables.energy_balance) audit_ = std::make_unique<EnergyAudit>();
   if (scene.observables.profiles) particle_stress_ = std::make_unique<ParticleStress>();
+  plan_ = plan_for(lubrication_.get());
   configure_neighbors();
+}
+
+Simulation::StepPlan Simulation::plan_for(const SqueezeLubrication* lubrication) {
+  // Velocity Verlet. Wet scenes with the implicit scheme put the lubrication on the velocities
+  // by backward Euler, (M + h R) v' = M v + h b, right before the drift, so the drift moves with
+  // the lubricated velocity (exact for the overdamped balance R v = F):
+  //  - once per step (default, a Lie split): after the first half kick, over the whole dt. The
+  //    velocities since the last solve have received both half kicks of F(x_n), so the drift
+  //    velocity solves (M + dt R) v = M v_prev + dt F + dt b, as the per-half-kick form does in
+  //    two halves. The lubrication stress of the step is that of this solve (at x_n).
+  //  - each half kick: after each half kick over dt/2 (twice the work; the stress is that of
+  //    the second solve, at x_{n+1}).
+  // Dry scenes do the first half kick in the drift's pass (kick_drift: the same bits, one pass).
+  // The second half kick (and, when nobody looks in between, the next step's first) goes in the
+  // contact loop's write-out: dry scenes, and wet ones solved once per step (the solve works on
+  // the kicked velocities whoever kicked them; explicit lubrication adds to p.force after the
+  // contact loop, and one solve per half kick sits between the kick and the next step).
+  StepPlan p;
+  p.lubrication = lubrication != nullptr;
+  p.implicit = lubrication && lubrication->params().scheme == LubricationParams::Scheme::Implicit;
+  p.solve_once = p.implicit && lubrication->params().split == LubricationParams::Split::OncePerStep;
+  p.fused_first_kick = !lubrication;
+  p.writeout_kick = !lubrication || p.solve_once;
+  return p;
+}
+
+Simulation::StepFlags Simulation::step_flags(bool with_stress, bool observed) const {
+  StepFlags f;
+  f.protocol_stress = protocol_->needs_stress_this_step();
+  f.protocol_acts = protocol_->changes_state_this_step();
+  f.stress = with_stress || f.protocol_stress || audit_;
+  f.ahead = kicked_ahead_;
+  // The next step's first half kick can join this step's write-out (the same operations as in
+  // its own pass: the same bits) when nobody looks at the velocities in between: no sample, no
+  // stress, no audit, no particle stress, and a protocol that changes nothing after the forces.
+  f.kick_ahead = !observed && !f.stress && !audit_ && !particle_stress_requested_ && !f.protocol_acts;
+  return f;
 }
 
 void Simulation::cap_lubrication_iterations(int max_iterations) {
@@ -177,41 +215,22 @@ void Simulation::lubricate(double h, bool with_stress, double kicked) {
 
 void Simulation::step(bool with_stress, bool observed) {
   const double dt = scene_.run.dt;
-  const bool protocol_stress = protocol_->needs_stress_this_step();
-  const bool protocol_acts = protocol_->changes_state_this_step();
-  const bool stress = with_stress || protocol_stress || audit_;
-  // Velocity Verlet. Wet scenes with the implicit scheme put the lubrication on the velocities
-  // by backward Euler, (M + h R) v' = M v + h b, right before the drift, so the drift moves with
-  // the lubricated velocity (exact for the overdamped balance R v = F):
-  //  - once per step (default, a Lie split): after the first half kick, over the whole dt. The
-  //    velocities since the last solve have received both half kicks of F(x_n), so the drift
-  //    velocity solves (M + dt R) v = M v_prev + dt F + dt b, as the per-half-kick form does in
-  //    two halves. The lubrication stress of the step is that of this solve (at x_n).
-  //  - each half kick: after each half kick over dt/2 (twice the work; the stress is that of
-  //    the second solve, at x_{n+1}).
-  // Dry scenes do the first half kick in the drift's pass (kick_drift: the same bits, one pass).
-  const bool implicit = lubrication_ && lubrication_->params().scheme == LubricationParams::Scheme::Implicit;
-  const bool once = implicit && lubrication_->params().split == LubricationParams::Split::OncePerStep;
-  const bool fused_kick = !lubrication_;
-  // The second half kick (and, when nobody looks in between, the next step's first) in the
-  // contact loop's write-out: dry scenes, and wet ones solved once per step (the solve works on
-  // the kicked velocities whoever kicked them; explicit lubrication adds to p.force after the
-  // contact loop, and one solve per half kick sits between the kick and the next step).
-  const bool writeout_kick = !lubrication_ || once;
-  // The previous step's write-out may already have applied this step's first half kick.
-  const bool ahead = kicked_ahead_;
+  const StepPlan& plan = plan_;
+  const StepFlags f = step_flags(with_stress, observed);
   kicked_ahead_ = false;
   const std::int32_t* rows = contact_forces_.thread_rows(particles_.size(), threads_);
-  if (!fused_kick) {
-    if (!ahead) kick(particles_, 0.5 * dt, threads_, default_simd_path(), rows);
-    if (once)
-      lubricate(dt, stress, dt);
+  // 1. First half kick (unless the last write-out did it) and the lubrication before the drift.
+  if (!plan.fused_first_kick) {
+    if (!f.ahead) kick(particles_, 0.5 * dt, threads_, default_simd_path(), rows);
+    if (plan.solve_once)
+      lubricate(dt, f.stress, dt);
     else
       lubricate(0.5 * dt, audit_ != nullptr, 0.5 * dt);
   }
+  // 2. Drift (with the first half kick in its pass for dry scenes), the box, the neighbour list.
   box_.advance(dt);
   neighbors_.add_strain(box_.shear_rate * dt);
-  const DriftResult dr = fused_kick && !ahead
+  const DriftResult dr = plan.fused_first_kick && !f.ahead
                              ? kick_drift(particles_, box_, 0.5 * dt, dt, threads_, default_simd_path(), rows)
                              : drift(particles_, box_, dt, threads_, default_simd_path(), rows);
   ++step_;
@@ -220,22 +239,18 @@ void Simulation::step(bool with_stress, bool observed) {
   if (lubrication_) lubrication_->invalidate_geometry();
   if (!dr.finite) unstable("a position or velocity is no longer finite");
   if (neighbors_.needs_rebuild(dr.max_displacement, box_)) neighbors_.build(particles_, box_, threads_);
-  // Dry and once-per-step wet scenes: the second half kick in the contact loop's last pass (the same bits). When
-  // nobody looks at the velocities between this step and the next (no sample, no audit, a
-  // protocol that changes nothing after the forces), the next step's first half kick is applied
-  // in the same pass, right after (the same operations as in its own pass: the same bits), and
-  // the next step only drifts.
-  const bool kick_ahead = !observed && !stress && !audit_ && !particle_stress_requested_ &&
-                          !protocol_acts;
-  if (!compute_forces(stress, writeout_kick ? 0.5 * dt : 0.0, kick_ahead))
+  // 3. Forces, with the second half kick (and the next step's first, f.kick_ahead) in the pair
+  //    loop's write-out where the plan allows; else the second half kick in its own pass.
+  if (!compute_forces(f.stress, plan.writeout_kick ? 0.5 * dt : 0.0, f.kick_ahead))
     kick(particles_, 0.5 * dt, threads_, default_simd_path(), contact_forces_.thread_rows(particles_.size(), threads_));
-  if (implicit && !once) lubricate(0.5 * dt, stress, 0.5 * dt);
+  if (plan.implicit && !plan.solve_once) lubricate(0.5 * dt, f.stress, 0.5 * dt);
+  // 4. The step's virial, the energy audit, and the protocol's update.
   Tensor3 virial = stats_.virial;
   if (lubrication_)
     for (int c = 0; c < 9; ++c) virial[c] += lub_stats_.virial[c];
   if (audit_) audit_->add_boundary_work(particles_, box_, virial, dt);
   const double ly_before = box_.ly, rate_before = box_.shear_rate;
-  if (protocol_stress) {
+  if (f.protocol_stress) {
     const StressTensor s = pair_stress(virial, box_.volume());
     protocol_->update(particles_, box_, &s, dt);
   } else {

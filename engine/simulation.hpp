@@ -122,6 +122,26 @@ class Simulation {
   void load_state(BinaryReader& r);
 
  private:
+  // The order of one velocity-Verlet step and its optional parts. What depends only on the
+  // scene is decided once (plan_, in the constructor); what depends on the step (who looks at
+  // it, what the protocol does) by step_flags() at its start. step() reads both, nothing else.
+  struct StepPlan {
+    bool lubrication = false;  // wet: kick, lubricate and drift are separate passes
+    bool implicit = false;     // the lubrication is an implicit solve on the velocities
+    bool solve_once = false;   // ... once per step, over dt, before the drift (a Lie split)
+    bool fused_first_kick = false;  // dry: the first half kick in the drift's pass
+    bool writeout_kick = false;     // the second half kick in the pair loop's write-out
+  };
+  struct StepFlags {
+    bool protocol_stress = false;  // the protocol's update uses this step's pair stress
+    bool protocol_acts = false;    // ... and may change the particles or the box
+    bool stress = false;           // the pair loop accumulates the stress (asked, protocol, audit)
+    bool ahead = false;            // the previous step's write-out applied this step's first half kick
+    bool kick_ahead = false;       // this step's write-out applies the next step's first half kick
+  };
+  static StepPlan plan_for(const SqueezeLubrication* lubrication);
+  StepFlags step_flags(bool with_stress, bool observed) const;
+
   void initialise();
   void configure_neighbors();
   // Implicit lubrication of the velocities over h; kicked: time the forces were kicked in since the last solve.
@@ -151,6 +171,7 @@ class Simulation {
   LubricationStepStats tangential_stats_;  // the log-order solve's share, folded into lub_stats_
   bool stress_valid_ = false;
   bool kicked_ahead_ = false;  // the velocities already carry the next step's first half kick
+  StepPlan plan_;
   long step_ = 0;
   double time_ = 0, strain_ = 0;
   double solid_volume_ = 0;
