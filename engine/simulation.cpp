@@ -1,5 +1,9 @@
 #include "simulation.hpp"
 
+#include <optional>
+
+#include "forces/observed_pair_loop.hpp"
+
 #include <cmath>
 #include <numbers>
 #include <sstream>
@@ -124,12 +128,18 @@ void Simulation::initialise() {
 
 bool Simulation::compute_forces(bool with_stress, double kick, bool kick_ahead) {
   bool kicked = false;
-  if (audit_) {
-    audit_->contact_forces(particles_, box_, neighbors_, law_, scene_.run.dt, stats_);
-    with_stress = true;
-  } else if (particle_stress_requested_ && particle_stress_) {
-    // A profile step: the same forces from the scalar loop that also splits the stress per particle.
-    particle_stress_->contact_forces(particles_, box_, neighbors_, law_, scene_.run.dt, stats_);
+  const bool split_stress = particle_stress_requested_ && particle_stress_;
+  if (audit_ || split_stress) {
+    // An observed step: the same forces from the scalar loop, which hands every pair to the
+    // energy audit and/or the per-particle stress of a profile step, in one walk.
+    std::optional<EnergyAudit::Observer> dissipation;
+    std::optional<ParticleStress::Observer> split;
+    if (audit_) dissipation.emplace(audit_->observer(particles_, neighbors_, law_, scene_.run.dt));
+    if (split_stress) split.emplace(particle_stress_->observer(particles_.size()));
+    ObserverSet<EnergyAudit::Observer, ParticleStress::Observer> observers{
+        {dissipation ? &*dissipation : nullptr, split ? &*split : nullptr}};
+    observed_pair_loop(particles_, box_, neighbors_, law_, scene_.run.dt, stats_, observers);
+    if (dissipation) audit_->add(*dissipation);
     with_stress = true;
   } else {
     // With several threads the fused write-out is slower than a separate kick pass (measured:
@@ -153,7 +163,7 @@ bool Simulation::compute_forces(bool with_stress, double kick, bool kick_ahead) 
     if (audit_) audit_->add_lubrication_dissipation(lub_stats_.dissipation * scene_.run.dt);
   }
   stress_valid_ = with_stress;
-  particle_stress_valid_ = particle_stress_requested_ && particle_stress_ && !audit_;
+  particle_stress_valid_ = split_stress;
   particle_stress_requested_ = false;
   if (!(stats_.max_overlap_ratio <= kMaxOverlapRatio)) {
     std::ostringstream s;

@@ -7,10 +7,12 @@
 //   observer.open(k, xi_old)                       a listed pair that is not (or no longer) in contact
 //   observer.contact(k, i, j, d, r2, v, cf, xi_old) a contact; d = x_i - x_j, v = v_i - v_j (LE image)
 //
-// The hot loop of ordinary steps stays ContactForces; this is for observing steps only.
+// The hot loop of ordinary steps stays ContactForces; this is for observing steps only. Any
+// combination of observers shares one walk (ObserverSet).
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <tuple>
 
 #include "forces/contact_forces.hpp"
 #include "contact/hookean_contact.hpp"
@@ -60,5 +62,19 @@ void observed_pair_loop(ParticleState& p, const LeesEdwardsBox& box, NeighborLis
     observer.contact(k, i, j, d, r2, v, cf, xi_old);
   }
 }
+
+// Several observers on one walk (energy audit and per-particle stress on the same step): each
+// sees every pair, in list order; a null one is not observing this step.
+template <class... Observers>
+struct ObserverSet {
+  std::tuple<Observers*...> observers;
+  void open(std::size_t k, const Vec3& xi_old) {
+    std::apply([&](auto*... o) { ((o ? o->open(k, xi_old) : void()), ...); }, observers);
+  }
+  void contact(std::size_t k, std::int32_t i, std::int32_t j, const Vec3& d, double r2, const Vec3& v,
+               const ContactForce& cf, const Vec3& xi_old) {
+    std::apply([&](auto*... o) { ((o ? o->contact(k, i, j, d, r2, v, cf, xi_old) : void()), ...); }, observers);
+  }
+};
 
 }  // namespace grains

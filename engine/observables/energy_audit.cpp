@@ -7,36 +7,26 @@
 
 namespace grains {
 
+void EnergyAudit::Observer::contact(std::size_t k, std::int32_t i, std::int32_t j, const Vec3& d, double r2,
+                                    const Vec3& v, const ContactForce& cf, const Vec3& xi_old) {
+  const Body& a = p.body[i];
+  const Body& b = p.body[j];
+  const Vec3 n = d * (1.0 / std::sqrt(r2));
+  const double vn = dot(v, n);
+  const double meff = a.mass * b.mass / (a.mass + b.mass);
+  normal += law.normal_damping(meff) * vn * vn * dt;
+  const double fn = dot(cf.force, n);
+  const Vec3 ft = cf.force - fn * n;
+  const Vec3 vt = v - vn * n - cross(a.radius * a.spin() + b.radius * b.spin(), n);
+  const Vec3& xi_new = list.history[k];
+  tangential += -dot(ft, vt) * dt - 0.5 * law.kt * (dot(xi_new, xi_new) - dot(xi_old, xi_old));
+}
+
 void EnergyAudit::contact_forces(ParticleState& p, const LeesEdwardsBox& box, NeighborList& list,
                                  const HookeanContact& law, double dt, ContactStepStats& stats) {
-  // This step's normal-damping and tangential dissipation, pair by pair.
-  struct Dissipation {
-    const ParticleState& p;
-    const NeighborList& list;
-    const HookeanContact& law;
-    double dt, normal = 0, tangential = 0;
-    // An opening contact releases its spring energy (lost with the history).
-    void open(std::size_t, const Vec3& xi_old) { tangential += 0.5 * law.kt * dot(xi_old, xi_old); }
-    void contact(std::size_t k, std::int32_t i, std::int32_t j, const Vec3& d, double r2, const Vec3& v,
-                 const ContactForce& cf, const Vec3& xi_old) {
-      const Body& a = p.body[i];
-      const Body& b = p.body[j];
-      const Vec3 n = d * (1.0 / std::sqrt(r2));
-      const double vn = dot(v, n);
-      const double meff = a.mass * b.mass / (a.mass + b.mass);
-      normal += law.normal_damping(meff) * vn * vn * dt;
-      const double fn = dot(cf.force, n);
-      const Vec3 ft = cf.force - fn * n;
-      const Vec3 vt = v - vn * n - cross(a.radius * a.spin() + b.radius * b.spin(), n);
-      const Vec3& xi_new = list.history[k];
-      tangential += -dot(ft, vt) * dt - 0.5 * law.kt * (dot(xi_new, xi_new) - dot(xi_old, xi_old));
-    }
-  } dissipation{p, list, law, dt};
+  Observer dissipation = observer(p, list, law, dt);
   observed_pair_loop(p, box, list, law, dt, stats, dissipation);
-  if (started_) {
-    normal_ += dissipation.normal;
-    tangential_ += dissipation.tangential;
-  }
+  add(dissipation);
 }
 
 void EnergyAudit::add_boundary_work(const ParticleState& p, const LeesEdwardsBox& box, const Tensor3& pair_virial,

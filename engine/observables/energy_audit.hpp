@@ -21,6 +21,26 @@ namespace grains {
 
 class EnergyAudit {
  public:
+  // This step's normal-damping and tangential dissipation, pair by pair, as an observer of the
+  // observed pair loop (forces/observed_pair_loop.hpp); add() puts it into the running totals.
+  struct Observer {
+    const ParticleState& p;
+    const NeighborList& list;
+    const HookeanContact& law;
+    double dt, normal = 0, tangential = 0;
+    // An opening contact releases its spring energy (lost with the history).
+    void open(std::size_t, const Vec3& xi_old) { tangential += 0.5 * law.kt * dot(xi_old, xi_old); }
+    void contact(std::size_t k, std::int32_t i, std::int32_t j, const Vec3& d, double r2, const Vec3& v,
+                 const ContactForce& cf, const Vec3& xi_old);
+  };
+  Observer observer(const ParticleState& p, const NeighborList& list, const HookeanContact& law, double dt) const {
+    return Observer{p, list, law, dt};
+  }
+  void add(const Observer& o) {
+    if (!started_) return;
+    normal_ += o.normal;
+    tangential_ += o.tangential;
+  }
   // The contact forces (same as ContactForces' scalar path, one thread) with the dissipation
   // of this step added to the running totals. Fills stats.virial always.
   void contact_forces(ParticleState& p, const LeesEdwardsBox& box, NeighborList& list, const HookeanContact& law,

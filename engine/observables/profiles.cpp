@@ -15,22 +15,7 @@ namespace grains {
 
 void ParticleStress::contact_forces(ParticleState& p, const LeesEdwardsBox& box, NeighborList& list,
                                     const HookeanContact& law, double dt, ContactStepStats& stats) {
-  virial_.assign(p.size(), Tensor3{});
-  // Each pair's x_ij (x) F_ij, half to i and half to j.
-  struct Split {
-    std::vector<Tensor3>& virial;
-    void open(std::size_t, const Vec3&) {}
-    void contact(std::size_t, std::int32_t i, std::int32_t j, const Vec3& d, double, const Vec3&, const ContactForce& cf,
-                 const Vec3&) {
-      const double dd[3] = {d.x, d.y, d.z}, ff[3] = {cf.force.x, cf.force.y, cf.force.z};
-      for (int r = 0; r < 3; ++r)
-        for (int c = 0; c < 3; ++c) {
-          const double w = 0.5 * (dd[r] * ff[c]);
-          virial[i][3 * r + c] += w;
-          virial[j][3 * r + c] += w;
-        }
-    }
-  } split{virial_};
+  Observer split = observer(p.size());
   observed_pair_loop(p, box, list, law, dt, stats, split);
 }
 

@@ -42,6 +42,26 @@ namespace grains {
 // The contact forces with per-particle stresses (not divided by any volume).
 class ParticleStress {
  public:
+  // Each pair's x_ij (x) F_ij, half to i and half to j, as an observer of the observed pair
+  // loop; observer() clears the per-particle sums of the last step.
+  struct Observer {
+    std::vector<Tensor3>& virial;
+    void open(std::size_t, const Vec3&) {}
+    void contact(std::size_t, std::int32_t i, std::int32_t j, const Vec3& d, double, const Vec3&, const ContactForce& cf,
+                 const Vec3&) {
+      const double dd[3] = {d.x, d.y, d.z}, ff[3] = {cf.force.x, cf.force.y, cf.force.z};
+      for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 3; ++c) {
+          const double w = 0.5 * (dd[r] * ff[c]);
+          virial[i][3 * r + c] += w;
+          virial[j][3 * r + c] += w;
+        }
+    }
+  };
+  Observer observer(std::size_t particles) {
+    virial_.assign(particles, Tensor3{});
+    return Observer{virial_};
+  }
   // Overwrites p.force and p.torque; fills stats (virial, contacts, overlaps) like the pair loop.
   void contact_forces(ParticleState& p, const LeesEdwardsBox& box, NeighborList& list, const HookeanContact& law,
                       double dt, ContactStepStats& stats);

@@ -300,9 +300,6 @@ Scene load_scene(const nlohmann::json& input) {
       p.z = axis != "y";
       p.every_strain = jp["every_strain"].get<double>();
       samples_between(p.every_strain, "scene.observables.profiles.every_strain");
-      check(!s.observables.energy_balance, "scene.observables.profiles",
-            "cannot be combined with energy_balance (both replace the pair loop on the steps they observe); allowed: "
-            "one of them per scene");
       s.observables.profiles = p;
     }
     if (jo.contains("snapshots")) {

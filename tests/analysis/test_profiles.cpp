@@ -205,7 +205,15 @@ TEST(Profiles, ScenesAskForProfilesAndSnapshotsOrGetNone) {
   refused({{"profiles", {{"slabs", 10}}}}, "slabs");
   refused({{"snapshots", {{"every_strain", 0.255}}}}, "scene.observables.snapshots.every_strain");
   refused({{"snapshots", {{"format", "pdb"}}}}, "scene.observables.snapshots.format");
-  refused({{"energy_balance", true}, {"profiles", nlohmann::json::object()}}, "energy_balance");
+  // Profiles and the energy balance share the observed pair loop (issue 16): one scene may ask
+  // for both (ProfilesAndTheEnergyBalanceShareOneRun checks what they measure).
+  {
+    nlohmann::json d = doc;
+    d["observables"] = {{"energy_balance", true}, {"profiles", nlohmann::json::object()}};
+    const Scene both = load_scene(d);
+    EXPECT_TRUE(both.observables.energy_balance);
+    EXPECT_TRUE(both.observables.profiles);
+  }
 }
 
 namespace {
@@ -224,6 +232,59 @@ Scene profiled_scene(const std::string& axis) {
   return s;
 }
 }  // namespace
+
+TEST(Profiles, ProfilesAndTheEnergyBalanceShareOneRun) {
+  // One scene with both observables gives the energy balance of the scene with the balance
+  // alone and the profiles of the scene with profiles alone: each observer sees every pair of
+  // the same walk, and neither changes the run.
+  const std::string dir = ::testing::TempDir() + "/grains_profiles_audit";
+  Scene both = profiled_scene("z");
+  both.observables.snapshots.reset();
+  both.observables.energy_balance = true;
+  Scene audit_only = both;
+  audit_only.observables.profiles.reset();
+  Scene profiles_only = both;
+  profiles_only.observables.energy_balance = false;
+  auto run = [&](const Scene& s, const std::string& name) {
+    std::filesystem::remove_all(dir + name);
+    return Runner(s, RunOptions{dir + name, 1, false, 0, ""}).run();
+  };
+  const nlohmann::json a = run(both, "_both"), b = run(audit_only, "_audit"), c = run(profiles_only, "_profiles");
+  ASSERT_TRUE(a.contains("energy_balance"));
+  ASSERT_TRUE(b.contains("energy_balance"));
+  EXPECT_FALSE(c.contains("energy_balance"));
+  for (const auto& [k, v] : b["energy_balance"].items()) {
+    if (k == "relative_residual" || k == "residual") continue;  // differences of the others
+    const double x = a["energy_balance"][k].get<double>(), y = v.get<double>();
+    EXPECT_NEAR(x, y, 1e-9 * std::max(std::fabs(y), 1e-12)) << k;
+  }
+  EXPECT_LT(std::fabs(a["energy_balance"]["relative_residual"].get<double>()), 0.05);
+  // The profiles, number by number.
+  auto numbers = [](const std::string& path) {
+    std::ifstream in(path);
+    std::string line;
+    std::getline(in, line);  // header
+    std::vector<double> out;
+    while (std::getline(in, line)) {
+      std::istringstream cells(line);
+      for (std::string cell; std::getline(cells, cell, ',');) out.push_back(cell.empty() ? NAN : std::stod(cell));
+    }
+    return out;
+  };
+  const std::vector<double> pa = numbers(dir + "_both/profiles_z.csv"), pc = numbers(dir + "_profiles/profiles_z.csv");
+  ASSERT_EQ(pa.size(), pc.size());
+  ASSERT_GT(pa.size(), 100u);
+  for (std::size_t k = 0; k < pa.size(); ++k) {
+    if (std::isnan(pc[k])) {
+      EXPECT_TRUE(std::isnan(pa[k])) << k;
+      continue;
+    }
+    EXPECT_NEAR(pa[k], pc[k], 1e-9 * std::max(std::fabs(pc[k]), 1e-12)) << "cell " << k;
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir + "_audit/profiles_z.csv"));
+  for (const char* q : {"sigma_xy", "sigma_yy", "z"})
+    EXPECT_NEAR(a[q]["mean"].get<double>(), c[q]["mean"].get<double>(), 1e-9 * std::fabs(c[q]["mean"].get<double>())) << q;
+}
 
 TEST(Profiles, RunWritesProfilesSnapshotsAndTheBandingSummary) {
   const std::string dir = ::testing::TempDir() + "/grains_profiles_run";
