@@ -44,13 +44,10 @@ const char* outcome_name(Outcome o) {
 
 namespace {
 
-// The quantities the progress line shows for each protocol.
+// The quantities the progress line shows: those a target-error stop watches (the scene's, else
+// the protocol's, default_target_quantities).
 std::vector<std::string> progress_quantities(const Scene& s) {
-  switch (s.protocol.type) {
-    case ProtocolType::FixedNormalStress: return {"mu", "phi"};
-    case ProtocolType::FixedShearStress: return {"shear_rate", "sigma_yy"};
-    default: return {"sigma_xy", "mu"};
-  }
+  return s.run.target_quantities.empty() ? default_target_quantities(s.protocol.type) : s.run.target_quantities;
 }
 }  // namespace
 

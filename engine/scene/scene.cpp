@@ -163,6 +163,15 @@ std::string fmt(double v) {
 
 }  // namespace
 
+std::vector<std::string> default_target_quantities(ProtocolType type) {
+  switch (type) {
+    case ProtocolType::FixedNormalStress: return {"mu", "phi"};
+    case ProtocolType::FixedShearStress: return {"shear_rate", "sigma_yy"};
+    case ProtocolType::FixedVolume: break;
+  }
+  return {"sigma_xy", "sigma_yy"};
+}
+
 Scene load_scene(const nlohmann::json& input) {
   static const SchemaValidator validator("scene.schema.json");
   if (!input.is_object()) throw InputError("invalid scene: the top level must be a JSON object");
@@ -265,12 +274,8 @@ Scene load_scene(const nlohmann::json& input) {
     s.run.target_relative_error = jr["target_relative_error"].get<double>();
     if (jr.contains("target_quantities")) {
       s.run.target_quantities = jr["target_quantities"].get<std::vector<std::string>>();
-    } else if (s.protocol.type == ProtocolType::FixedNormalStress) {
-      s.run.target_quantities = {"mu", "phi"};
-    } else if (s.protocol.type == ProtocolType::FixedShearStress) {
-      s.run.target_quantities = {"shear_rate", "sigma_yy"};
     } else {
-      s.run.target_quantities = {"sigma_xy", "sigma_yy"};
+      s.run.target_quantities = default_target_quantities(s.protocol.type);
     }
     s.run.max_strain = jr.contains("max_strain") ? jr["max_strain"].get<double>()
                                                  : s.run.transient_strain + 10 * s.run.measure_strain;

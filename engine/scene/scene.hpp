@@ -102,6 +102,12 @@ struct Scene {
 };
 
 // Parses, validates and checks a scene. Throws InputError naming the field and allowed range.
+// The quantities a protocol's curves are made of, and so what its progress line shows with
+// running errors and what a target-error stop watches unless run.target_quantities says
+// otherwise: fixed_volume sigma_xy, sigma_yy; fixed_normal_stress mu, phi; fixed_shear_stress
+// shear_rate, sigma_yy.
+std::vector<std::string> default_target_quantities(ProtocolType type);
+
 Scene load_scene(const nlohmann::json& doc);
 Scene load_scene_file(const std::string& path);
 
