@@ -1,4 +1,5 @@
 #include "lubrication/squeeze_lubrication.hpp"
+#include "lubrication/squeeze_law.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -9,17 +10,15 @@
 namespace grains {
 
 double SqueezeLubrication::coefficient(double ri, double rj, double h) const {
-  const double a = ri * rj / (ri + rj);
   const double gap = std::max(h, p_.h_min);
-  const double c = 6.0 * std::numbers::pi * p_.viscosity * a * a / gap;
+  const double c = squeeze_coefficient(p_.viscosity, reduced_radius(ri, rj), gap);
   return p_.log_terms ? c + log_order_coefficients(p_.viscosity, ri, rj, gap).normal : c;
 }
 
 double SqueezeLubrication::explicit_time_step_limit(const LubricationParams& p, double r_min, double density) {
   const double m = density * 4.0 / 3.0 * std::numbers::pi * r_min * r_min * r_min;
   const double meff = 0.5 * m;
-  const double a = 0.5 * r_min;
-  const double c = 6.0 * std::numbers::pi * p.viscosity * a * a / p.h_min;
+  const double c = squeeze_coefficient(p.viscosity, 0.5 * r_min, p.h_min);  // the smallest pair
   return 2.0 * meff / c;  // explicit damping m dw/dt = -c w is stable for dt < 2 m / c
 }
 
@@ -66,7 +65,7 @@ void SqueezeLubrication::collect(const ParticleState& p, const LeesEdwardsBox& b
   }
   const lub::PairValues v{dx_.data(), dy_.data(), dz_.data(), dvx_.data(), ri_.data(), rj_.data(),
                           nx_.data(), ny_.data(), nz_.data(), c_.data(),  shift_.data(), pairs_,
-                          6.0 * std::numbers::pi * p_.viscosity, p_.h_min};
+                          squeeze_prefactor(p_.viscosity), p_.h_min};
   kern_->values(v);
   if (p_.log_terms) {
     // The normal log-order term joins kappa / h (log_order_terms.hpp).

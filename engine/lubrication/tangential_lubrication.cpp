@@ -1,4 +1,5 @@
 #include "lubrication/tangential_lubrication.hpp"
+#include "lubrication/squeeze_law.hpp"
 
 #include <Eigen/Dense>
 #include <algorithm>
@@ -224,8 +225,7 @@ double TangentialLubrication::explicit_time_step_limit(const LubricationParams& 
   const double m = density * 4.0 / 3.0 * std::numbers::pi * r_min * r_min * r_min;
   const double inertia = 0.4 * m * r_min * r_min;
   const LogOrderCoefficients c = log_order_coefficients(p.viscosity, r_min, r_min, p.h_min);
-  const double a = 0.5 * r_min;
-  const double squeeze = 6.0 * std::numbers::pi * p.viscosity * a * a / p.h_min + c.normal;
+  const double squeeze = squeeze_coefficient(p.viscosity, 0.5 * r_min, p.h_min) + c.normal;
   const Eigen::Matrix<double, 12, 12> r = pair_resistance(c, Vec3{1, 0, 0}, squeeze);
   Eigen::Matrix<double, 12, 1> s;
   for (int k = 0; k < 12; ++k) s(k) = 1.0 / std::sqrt(k < 6 ? m : inertia);
