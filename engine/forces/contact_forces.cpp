@@ -63,10 +63,7 @@ void scalar_pairs(const Params& P, const HookeanContact& law, const Range& r, st
     }
     if (ratio != ratio && acc.nan_k < 0) acc.nan_k = static_cast<std::int64_t>(k);
     if constexpr (kStress) {
-      const double dd[3] = {d.x, d.y, d.z};
-      const double ff[3] = {cf.force.x, cf.force.y, cf.force.z};
-      for (int row = 0; row < 3; ++row)
-        for (int c = 0; c < 3; ++c) acc.virial[3 * row + c] += dd[row] * ff[c];
+      add_pair_virial(acc.virial, d, cf.force);
       ++acc.contacts;
     }
   }

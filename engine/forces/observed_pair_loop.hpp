@@ -55,9 +55,7 @@ void observed_pair_loop(ParticleState& p, const LeesEdwardsBox& box, NeighborLis
       stats.worst_j = j;
       stats.worst_overlap = overlap;
     }
-    const double dd[3] = {d.x, d.y, d.z}, ff[3] = {cf.force.x, cf.force.y, cf.force.z};
-    for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 3; ++c) stats.virial[3 * r + c] += dd[r] * ff[c];
+    add_pair_virial(stats.virial.data(), d, cf.force);
     ++stats.contacts;
     observer.contact(k, i, j, d, r2, v, cf, xi_old);
   }

@@ -94,9 +94,7 @@ void SqueezeLubrication::add_forces(ParticleState& p, const LeesEdwardsBox& box,
     p.force[pj_[k]] -= f;
     stats.dissipation += ck * w * w;  // a power here: the caller multiplies by dt
     if (with_stress) {
-      const double dd[3] = {dx_[k], dy_[k], dz_[k]}, ff[3] = {f.x, f.y, f.z};
-      for (int r = 0; r < 3; ++r)
-        for (int c = 0; c < 3; ++c) stats.virial[3 * r + c] += dd[r] * ff[c];
+      add_pair_virial(stats.virial.data(), Vec3{dx_[k], dy_[k], dz_[k]}, f);
     }
   }
   if (p_.stokes_drag) {

@@ -199,9 +199,7 @@ void TangentialLubrication::add_forces(ParticleState& p, const LeesEdwardsBox& b
     p.torque[e.j] += f.t_j;
     stats.dissipation -= dot(f.f_i, u) + dot(f.t_i, wi) + dot(f.t_j, wj);  // a power: the caller multiplies by dt
     if (with_stress) {
-      const double dd[3] = {e.d.x, e.d.y, e.d.z}, ff[3] = {f.f_i.x, f.f_i.y, f.f_i.z};
-      for (int r = 0; r < 3; ++r)
-        for (int c = 0; c < 3; ++c) stats.virial[3 * r + c] += dd[r] * ff[c];
+      add_pair_virial(stats.virial.data(), e.d, f.f_i);
     }
   }
 }

@@ -49,13 +49,7 @@ class ParticleStress {
     void open(std::size_t, const Vec3&) {}
     void contact(std::size_t, std::int32_t i, std::int32_t j, const Vec3& d, double, const Vec3&, const ContactForce& cf,
                  const Vec3&) {
-      const double dd[3] = {d.x, d.y, d.z}, ff[3] = {cf.force.x, cf.force.y, cf.force.z};
-      for (int r = 0; r < 3; ++r)
-        for (int c = 0; c < 3; ++c) {
-          const double w = 0.5 * (dd[r] * ff[c]);
-          virial[i][3 * r + c] += w;
-          virial[j][3 * r + c] += w;
-        }
+      split_pair_virial(virial[i].data(), virial[j].data(), d, cf.force);
     }
   };
   Observer observer(std::size_t particles) {
