@@ -265,6 +265,11 @@ SubmitReport submit_to_slurm(Store& store, const CampaignSpec& spec, const Slurm
   if (!o.time_limit.empty() && slurm_time_seconds(o.time_limit) <= o.signal_seconds)
     throw InputError("--time " + o.time_limit + " is not longer than --signal-seconds " + std::to_string(o.signal_seconds) +
                      ": the runs would get no time before SLURM asks them to checkpoint");
+  // The tasks start fresh runs with `grains run POINT --seed S`: a grains without it would fail
+  // every task.
+  if (capture_output(o.executable, {"run", "--help"}).find("--seed") == std::string::npos)
+    throw InputError("--grains " + o.executable + ": this grains has no `grains run --seed`, which the array tasks "
+                     "use; allowed: a grains built from this version or later");
   if (!o.dry_run) rep.collected = collect_from_slurm(store, spec, &log);
 
   std::vector<JobRow> todo;
