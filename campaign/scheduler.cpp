@@ -418,8 +418,15 @@ RunReport Scheduler::run() {
     siginfo_t info;
     const int sig = sigtimedwait(&waited, &info, &timeout);
     if (sig == SIGINT || sig == SIGTERM || sig == SIGHUP) {
-      if (!stop_signal_) {
+      // A second signal kills the running jobs, but not one that comes within a second of the
+      // first: `timeout` (and some job managers) deliver one stop twice, to the process and to
+      // its process group, and the runs must be given the time to write their checkpoints.
+      const bool repeat = stop_signal_ && monotonic_seconds() - stop_time_ < 1.0;
+      if (repeat) {
+        // the same stop, delivered twice
+      } else if (!stop_signal_) {
         stop_signal_ = sig == SIGINT ? SIGINT : SIGTERM;
+        stop_time_ = monotonic_seconds();
         log() << "[campaign " << spec_.name << "] " << (sig == SIGINT ? "SIGINT" : sig == SIGTERM ? "SIGTERM" : "SIGHUP")
               << ": stopping; " << running_.size() << " running job" << (running_.size() == 1 ? "" : "s")
               << " checkpoint and stop (signal again to kill them)" << std::endl;

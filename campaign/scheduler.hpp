@@ -101,6 +101,7 @@ class Scheduler {
   double finished_work_ = 0, finished_seconds_ = 0;  // of the fresh runs that finished here
   RunReport report_;
   int stop_signal_ = 0;
+  double stop_time_ = 0;  // monotonic seconds of the first stop signal
   double last_progress_ = -1e9;
   double start_time_ = 0;
 };

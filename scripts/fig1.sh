@@ -4,12 +4,16 @@
 # results/fig1.sqlite, seed-major, for as long as it is given; packs what it has; then writes the
 # analysis tables and figures under results/fig1/.
 #
-# Usage: scripts/fig1.sh [--hours H] [-j N]    run for at most H hours (default: until done), then pack and draw
+# Usage: scripts/fig1.sh [--hours H] [-j N] [--with-frictionless]
+#            run for at most H hours (default: until done), then pack and draw; each campaign is
+#            one process with N jobs at a time (default 1); --with-frictionless also runs the
+#            mu_p = 0 control (campaigns/fig1_frictionless.json) as a third process
 #        scripts/fig1.sh --no-run              only analyse and draw from the committed store
 #
 # Resumable across machines, which a campaign of ~1600 CPU-hours needs:
 # - the store is committed xz-compressed (results/fig1.sqlite.xz), and so are the checkpoints of
-#   the jobs a stop interrupted (results/fig1/inflight.tar.xz: their scene.json and checkpoint.bin);
+#   the jobs a stop interrupted (results/fig1/fig1.inflight.tar.xz: their scene.json and
+#   checkpoint.bin); the frictionless control has its own store (results/fig1_frictionless.*);
 #   both are unpacked when missing, and a stop by --hours (SIGINT) lets every running job checkpoint;
 # - the engine is the pinned commit FIG1_ENGINE, built in build-fig1/ from a git worktree, because
 #   a checkpoint written by another code version is refused and the store should hold one code
@@ -21,13 +25,15 @@ FIG1_ENGINE=85c4de8ddc5fe1be426a3c6d5f7ae677ec57ef19
 
 run=1
 hours=""
-jobs=1   # concurrent jobs per campaign: the two campaigns run side by side
+jobs=1   # concurrent jobs per campaign: the campaigns run side by side
+campaigns="fig1 fig1_fixed_volume"
 while [ $# -gt 0 ]; do
   case "$1" in
     --no-run) run=0 ;;
     --hours) hours=$2; shift ;;
     -j) jobs=$2; shift ;;
-    *) echo "usage: scripts/fig1.sh [--hours H] [-j N] | --no-run" >&2; exit 2 ;;
+    --with-frictionless) campaigns="$campaigns fig1_frictionless" ;;
+    *) echo "usage: scripts/fig1.sh [--hours H] [-j N] [--with-frictionless] | --no-run" >&2; exit 2 ;;
   esac
   shift
 done
@@ -35,9 +41,33 @@ done
 scripts/setup.sh build > /dev/null   # the Debian packages, and the current grains for analysis and plots
 DB=results/fig1.sqlite
 OUT=results/fig1
-JOBS_DIR=results/fig1.jobs
 mkdir -p "$OUT/figs"
-if [ ! -f "$DB" ] && [ -f "$DB.xz" ]; then xz -dkc "$DB.xz" > "$DB"; fi
+# Each store S (results/S.sqlite): committed as results/S.sqlite.xz, with the checkpoints of its
+# interrupted jobs in results/fig1/S.inflight.tar.xz.
+STORES="fig1 fig1_frictionless"
+unpack_store() {
+  local db=results/$1.sqlite jobs=results/$1.jobs tar=$OUT/$1.inflight.tar.xz
+  if [ ! -f "$db" ] && [ -f "$db.xz" ]; then xz -dkc "$db.xz" > "$db"; fi
+  [ "$run" = 1 ] && [ -f "$tar" ] || return 0
+  mkdir -p "$jobs"
+  for d in $(tar -tJf "$tar" | cut -d/ -f1 | sort -u); do
+    [ -e "$jobs/$d/checkpoint.bin" ] || tar -xJf "$tar" -C "$jobs" "$d"
+  done
+}
+pack_store() {
+  local db=results/$1.sqlite jobs=results/$1.jobs tar=$OUT/$1.inflight.tar.xz
+  [ -f "$db" ] || return 0
+  sqlite3 "$db" "PRAGMA wal_checkpoint(TRUNCATE); VACUUM;"
+  xz -9 -kfc "$db" > "$db.xz"
+  local inflight=()
+  for id in $(sqlite3 "$db" "SELECT job_id FROM jobs WHERE state IN ('pending', 'failed')"); do
+    [ -f "$jobs/$id/checkpoint.bin" ] && [ -f "$jobs/$id/scene.json" ] && inflight+=("$id/scene.json" "$id/checkpoint.bin")
+  done
+  if [ ${#inflight[@]} -gt 0 ]; then tar -cJf "$tar" -C "$jobs" "${inflight[@]}"; else rm -f "$tar"; fi
+  echo "[fig1] packed $db.xz ($(du -h "$db.xz" | cut -f1)) and $(( ${#inflight[@]} / 2 )) interrupted jobs' checkpoints"
+}
+[ -f "$OUT/inflight.tar.xz" ] && mv "$OUT/inflight.tar.xz" "$OUT/fig1.inflight.tar.xz"  # its first name
+for st in $STORES; do unpack_store "$st"; done
 
 if [ "$run" = 1 ]; then
   # The pinned engine.
@@ -49,37 +79,18 @@ if [ "$run" = 1 ]; then
     cmake --build build-fig1/build -j "$(nproc)" --target grains > build-fig1/build.log 2>&1 || { tail -30 build-fig1/build.log; exit 1; }
   fi
   echo "[fig1] engine $("$E" --version)"
-  # The interrupted jobs' checkpoints from the last stop (where this machine has none of its own).
-  if [ -f "$OUT/inflight.tar.xz" ]; then
-    mkdir -p "$JOBS_DIR"
-    for d in $(tar -tJf "$OUT/inflight.tar.xz" | cut -d/ -f1 | sort -u); do
-      [ -e "$JOBS_DIR/$d/checkpoint.bin" ] || tar -xJf "$OUT/inflight.tar.xz" -C "$JOBS_DIR" "$d"
-    done
-  fi
   limit=()
-  [ -n "$hours" ] && limit=(timeout --signal=INT --kill-after=10m "${hours}h")
-  "${limit[@]}" nice -n 10 "$E" campaign run campaigns/fig1.json -j "$jobs" > "$OUT/run_fig1.log" 2>&1 &
-  a=$!
-  "${limit[@]}" nice -n 10 "$E" campaign run campaigns/fig1_fixed_volume.json -j "$jobs" > "$OUT/run_fig1_fixed_volume.log" 2>&1 &
-  b=$!
-  trap 'kill -INT $a $b 2>/dev/null' INT TERM
-  wait $a || true
-  wait $b || true
-  trap - INT TERM
-  tail -n 3 "$OUT/run_fig1.log" "$OUT/run_fig1_fixed_volume.log"
-  # Pack: the store, and the checkpoints of the jobs that are pending with one.
-  sqlite3 "$DB" "PRAGMA wal_checkpoint(TRUNCATE); VACUUM;"
-  xz -9 -kfc "$DB" > "$DB.xz"
-  inflight=()
-  for id in $(sqlite3 "$DB" "SELECT job_id FROM jobs WHERE state IN ('pending', 'failed')"); do
-    [ -f "$JOBS_DIR/$id/checkpoint.bin" ] && [ -f "$JOBS_DIR/$id/scene.json" ] && inflight+=("$id/scene.json" "$id/checkpoint.bin")
+  [ -n "$hours" ] && limit=(timeout --foreground --signal=INT --kill-after=10m "${hours}h")  # --foreground: the signal once, to the campaign only
+  pids=()
+  for c in $campaigns; do
+    "${limit[@]}" nice -n 10 "$E" campaign run "campaigns/$c.json" -j "$jobs" > "$OUT/run_$c.log" 2>&1 &
+    pids+=($!)
   done
-  if [ ${#inflight[@]} -gt 0 ]; then
-    tar -cJf "$OUT/inflight.tar.xz" -C "$JOBS_DIR" "${inflight[@]}"
-  else
-    rm -f "$OUT/inflight.tar.xz"
-  fi
-  echo "[fig1] packed $DB.xz ($(du -h "$DB.xz" | cut -f1)) and $(( ${#inflight[@]} / 2 )) interrupted jobs' checkpoints"
+  trap 'kill -INT "${pids[@]}" 2>/dev/null' INT TERM
+  for p in "${pids[@]}"; do wait "$p" || true; done
+  trap - INT TERM
+  for c in $campaigns; do tail -n 3 "$OUT/run_$c.log"; done
+  for st in $STORES; do pack_store "$st"; done
 fi
 
 G=build/app/grains
@@ -91,6 +102,11 @@ sqlite3 -header -column "$DB" "
   FROM campaign_jobs c JOIN jobs j USING (job_id) GROUP BY c.campaign" > "$OUT/progress.txt"
 $G query "$DB" --ensemble --campaign fig1 --columns sigma_yy,shear_rate,n,I,mu,phi,sigma_yy.mean > "$OUT/fig1_ensemble.txt" 2>&1 || true
 $G query "$DB" --ensemble --campaign fig1_fixed_volume --columns phi,shear_rate,n,sigma_xy,sigma_yy,mu > "$OUT/fig1_fixed_volume_ensemble.txt" 2>&1 || true
+if [ -f results/fig1_frictionless.sqlite ]; then
+  $G query results/fig1_frictionless.sqlite --ensemble --columns sigma_yy,shear_rate,n,I,mu,phi > "$OUT/fig1_frictionless_ensemble.txt" 2>&1 || true
+  $G analyse results/fig1_frictionless.sqlite --what slopes > "$OUT/fig1_frictionless_slopes.txt" 2>&1 || true
+fi
+$G analyse "$DB" --what protocol > "$OUT/protocol.txt" 2>&1 || true
 $G analyse "$DB" > "$OUT/analysis.txt" 2>&1 || true
 $G analyse "$DB" --format json > "$OUT/analysis.json" 2>/dev/null || true
 plot() {  # FILE ARGS...: a figure, or a line saying why there is none yet
@@ -105,5 +121,27 @@ plot fixed_rate.png --campaign fig1 --figure fixed_rate          # the lines of 
 plot flow_curves.png --figure flow_curves --phi 0.59,0.597,0.605 # Fig. 1g,h
 plot histograms.png --figure histograms --shear-rate 1e-5        # Fig. 1f: P(Sigma_xy) at fixed volume
 plot timeseries.png --figure timeseries --shear-rate 1e-5        # Fig. 1f: Sigma_xy(strain)
-rm -f "$OUT/figs/.err"
+# Fig. 1g,h as measured: the fixed-volume flow curves Sigma_xy(gdot_d), Sigma_yy(gdot_d) of the direct
+# runs (the reconstruction from fixed-Sigma_yy data needs two or more Sigma_yy: flow_curves above).
+csv="$OUT/figs/.fixed_volume.csv"
+$G query "$DB" --ensemble --campaign fig1_fixed_volume --where 'n>=1' --columns phi,shear_rate,n,sigma_xy,sigma_yy --format csv > "$csv" 2>/dev/null || true
+if [ "$(wc -l < "$csv" 2>/dev/null || echo 0)" -gt 2 ]; then
+  gnuplot <<EOF_GP && echo "  $OUT/figs/fixed_volume_flow_curves.png" || echo "  fixed_volume_flow_curves.png: gnuplot failed"
+set terminal pngcairo size 1100,460 enhanced font ",10"
+set output "$OUT/figs/fixed_volume_flow_curves.png"
+set datafile separator ","
+set logscale xy
+set format y "10^{%L}"
+set format x "10^{%L}"
+set key top left
+set multiplot layout 1,2 title "fixed volume, N = 2000, mu_p = 0.5: direct runs (mean over the realisations, error bars: grains query --ensemble)"
+set xlabel "shear rate {/Symbol g}_d"
+set ylabel "{/Symbol S}_{xy}"
+plot for [phi in "0.59 0.597 0.605"] sprintf("< awk -F, 'NR>1 && \$1==%s' $csv", phi) using 2:4:5 with yerrorlines title "{/Symbol f} = ".phi
+set ylabel "{/Symbol S}_{yy}"
+plot for [phi in "0.59 0.597 0.605"] sprintf("< awk -F, 'NR>1 && \$1==%s' $csv", phi) using 2:6:7 with yerrorlines title "{/Symbol f} = ".phi
+unset multiplot
+EOF_GP
+fi
+rm -f "$OUT/figs/.err" "$csv"
 echo "[fig1] progress: $OUT/progress.txt; tables: $OUT/analysis.txt, $OUT/*_ensemble.txt"

@@ -115,6 +115,34 @@ TEST_F(CampaignFaults, InterruptedTwiceBySigintAndResumedEqualsAStraightRun) {
   expect_same_results(db);
 }
 
+TEST_F(CampaignFaults, AStopDeliveredTwiceAtOnceStillLetsTheRunsCheckpoint) {
+  // `timeout --signal=INT` sends its signal to the process and again to its process group: one
+  // stop, twice within microseconds. The runs must still checkpoint (interrupted, not killed).
+  ScratchDir dir("double");
+  const std::string db = dir.path("double.sqlite");
+  GrainsProcess p({"campaign", "run", campaign_, "--db", db, "-q"}, dir.path("t"));
+  ASSERT_TRUE(testing::eventually([&] {
+    try {
+      if (count_now(db, "SELECT count(*) FROM job_runs") < 1) return false;
+      Database d(db, Database::Mode::ReadOnly);
+      for (const auto& r : rows(d, "SELECT job_id FROM job_runs WHERE outcome = 'running' AND child_pid IS NOT NULL")) {
+        const std::string text = testing::read_text(dir.path("double.jobs/" + r[0] + "/timeseries.csv"));
+        if (std::count(text.begin(), text.end(), '\n') >= 5) return true;
+      }
+    } catch (const std::exception&) {
+    }
+    return false;
+  }));
+  p.signal(SIGINT);
+  p.signal(SIGINT);
+  ASSERT_EQ(p.wait(), 130) << p.out() << p.err();
+  EXPECT_EQ(p.err().find("killing the running jobs"), std::string::npos) << p.err();
+  EXPECT_EQ(count(db, "SELECT count(*) FROM jobs WHERE state = 'failed'"), 0);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM job_runs WHERE outcome = 'failed'"), 0);
+  EXPECT_GE(count(db, "SELECT count(*) FROM job_runs WHERE outcome = 'interrupted'"), 1);
+  EXPECT_EQ(integrity(db), "ok");
+}
+
 TEST_F(CampaignFaults, KilledAtRandomMomentsAndResumedEqualsAStraightRun) {
   ScratchDir dir("kill9");
   const std::string db = dir.path("kill9.sqlite");
