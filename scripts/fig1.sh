@@ -57,6 +57,11 @@ unpack_store() {
 pack_store() {
   local db=results/$1.sqlite jobs=results/$1.jobs tar=$OUT/$1.inflight.tar.xz
   [ -f "$db" ] || return 0
+  # Keep the time series only where a figure reads them (Fig. 1e: the Sigma_yy traces at
+  # 1.6e-3; Fig. 1f: the fixed-volume scan at 1e-5); results and summaries stay for every job.
+  sqlite3 "$db" "DELETE FROM timeseries WHERE job_id IN (SELECT j.job_id FROM jobs j JOIN state_points sp USING (state_point_id)
+    WHERE NOT ((json_extract(sp.scene, '$.protocol.type') = 'fixed_normal_stress' AND json_extract(sp.scene, '$.protocol.sigma_yy') = 0.0016)
+            OR (json_extract(sp.scene, '$.protocol.type') = 'fixed_volume' AND json_extract(sp.scene, '$.protocol.shear_rate') = 1e-05)))"
   sqlite3 "$db" "PRAGMA wal_checkpoint(TRUNCATE); VACUUM;"
   xz -9 -kfc "$db" > "$db.xz"
   local inflight=()
