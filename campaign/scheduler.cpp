@@ -114,8 +114,7 @@ Scheduler::~Scheduler() {
 
 std::ostream& Scheduler::log() const { return opt_.log ? *opt_.log : std::cerr; }
 
-bool Scheduler::ingest_if_complete(const ClaimedJob& job, const std::string& dir, std::string& why_not) {
-  (void)dir;  // the store's job directory
+bool Scheduler::ingest_if_complete(const ClaimedJob& job, std::string& why_not) {
   if (!ingest_job_directory(store_, job, owner_, opt_.timeseries_mode, why_not)) return false;
   unfinished_.erase(job.id);
   return true;
@@ -132,7 +131,7 @@ Scheduler::Start Scheduler::start_job(const JobRow& row) {
 
   // "done" is a postcondition: a run that completed while no campaign process watched it counts.
   std::string why;
-  if (ingest_if_complete(*claimed, dir, why)) {
+  if (ingest_if_complete(*claimed, why)) {
     ++report_.recovered;
     return Start::Ingested;
   }
@@ -175,7 +174,7 @@ void Scheduler::handle_exit(Running& r, const ExitStatus& status) {
                                            : (status.signal == SIGINT || status.signal == SIGTERM);
   std::string why;
   if ((status.exited() && status.code == 0) || interrupted) {
-    if (ingest_if_complete(r.job, dir, why)) {  // interrupted: it may have finished just before the signal
+    if (ingest_if_complete(r.job, why)) {  // interrupted: it may have finished just before the signal
       ++report_.finished;
       const auto w = work_.find(id);
       if (!r.resumed && w != work_.end() && std::isfinite(w->second)) {
@@ -239,7 +238,7 @@ Scheduler::Recovery Scheduler::recover_stale() {
     if (!job) continue;
     ++report_.recovered;
     std::string why;
-    if (lock && ingest_if_complete(*job, dir, why)) continue;
+    if (lock && ingest_if_complete(*job, why)) continue;
     store_.release(*job, owner_, "abandoned");
     const auto it = unfinished_.find(h.id);
     if (it != unfinished_.end()) {

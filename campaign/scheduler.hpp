@@ -75,7 +75,7 @@ class Scheduler {
 
   Start start_job(const JobRow& row);
   void handle_exit(Running& r, const ExitStatus& status);
-  bool ingest_if_complete(const ClaimedJob& job, const std::string& dir, std::string& why_not);
+  bool ingest_if_complete(const ClaimedJob& job, std::string& why_not);  // the job directory of the store
   struct Recovery {
     std::vector<std::string> requeue;
     int busy = 0;           // holder gone but its run still exiting (the job lock is held)
