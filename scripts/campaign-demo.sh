@@ -14,5 +14,5 @@ if [ "$status" -ne 0 ]; then
   exit "$status"
 fi
 echo
-echo "mu(I) and phi(I) at Sigma_yy = 1e-3 (mean over seeds +- standard error across realisations):"
+echo "mu(I) and phi(I) at Sigma_yy = 1e-3 (mean over seeds +- standard error: the larger of the scatter across realisations and the runs' own errors):"
 build/app/grains query results/default.sqlite --ensemble --columns sigma_yy,shear_rate,n,I,mu,phi,z
