@@ -111,7 +111,7 @@ int prepare(const Args& a, const Scene& s) {
   const double t0 = now();
   sim.prepare();
   const double t1 = now();
-  const double dstrain = s.protocol.shear_rate * s.run.dt;
+  const double dstrain = s.protocol.shear_rate() * s.run.dt;
   const long steps = dstrain > 0 ? std::lround(a.strain / dstrain) : 0;
   for (long k = 0; k < steps; ++k) sim.step(false, false);
   sim.step(true);  // the saved state carries a stress
@@ -124,7 +124,7 @@ int prepare(const Args& a, const Scene& s) {
 }
 
 int time_steps(const Args& a, const Scene& s) {
-  const double dstrain = s.protocol.shear_rate * s.run.dt;
+  const double dstrain = s.protocol.shear_rate() * s.run.dt;
   const long every = a.sample_every > 0 ? a.sample_every
                                         : std::max(1L, std::lround(s.run.sample_every_strain / std::max(dstrain, 1e-300)));
   for (int rep = 0; rep < a.repeats; ++rep) {
@@ -227,7 +227,7 @@ int breakdown(const Args& a, const Scene& s) {
       },
       reps);
   const double sample_us = timed([&] { (void)sim.sample(); }, std::max(5L, reps / 20));
-  const double every = std::max(1.0, s.run.sample_every_strain / (s.protocol.shear_rate * dt));
+  const double every = std::max(1.0, s.run.sample_every_strain / (s.protocol.shear_rate() * dt));
   std::printf(
       "{\"n\": %.0f, \"threads\": %d, \"kernel\": \"%s\", \"pairs\": %zu, \"step_us\": %.2f, \"pair_forces_us\": %.2f, "
       "\"pair_forces_with_stress_us\": %.2f, \"pair_forces_with_kick_us\": %.2f, \"neighbor_build_us\": %.1f, \"builds_per_step\": %.5f, "

@@ -1,5 +1,4 @@
 #include "campaign/cost_model.hpp"
-#include "campaign/job_parameters.hpp"
 
 #include <unistd.h>
 
@@ -141,20 +140,32 @@ CostModel CostModel::from_json(const nlohmann::json& j, const std::string& sourc
   return m;
 }
 
+namespace {
+// The scene's protocol, or none when it cannot be read (the cost is then unknown).
+std::optional<ProtocolSpec> readable_protocol(const nlohmann::json& scene) {
+  const nlohmann::json* pr = find_path(scene, "protocol");
+  if (!pr) return std::nullopt;
+  try {
+    return ProtocolSpec::read(*pr);
+  } catch (const InputError&) {
+    return std::nullopt;
+  }
+}
+}  // namespace
+
 std::optional<JobSteps> job_steps(const nlohmann::json& scene) {
   const double dt = number(scene, "run.dt", NAN);
-  const double rate = protocol_parameters(scene).shear_rate;
+  const std::optional<ProtocolSpec> protocol = readable_protocol(scene);
+  const double rate = protocol ? protocol->shear_rate() : 0.0;
   if (!(dt > 0) || !(rate > 0)) return std::nullopt;
   JobSteps s;
   // Preparation steps (the engine's defaults when the scene has no preparation object).
   s.prepare = number(scene, "particles.preparation.grow_steps", 20000) + number(scene, "particles.preparation.relax_steps", 5000);
   s.strain = number(scene, "run.transient_strain", 0) + number(scene, "run.measure_strain", 0);
-  const nlohmann::json* type = find_path(scene, "protocol.type");
-  if (type && *type == "fixed_normal_stress") {
-    const nlohmann::json* c = find_path(scene, "protocol.controller");
-    const double cap = number(scene, "protocol.startup_max_strain", 2.0);
+  if (const auto* p = protocol->get_if<FixedNormalStressSpec>()) {
+    const double cap = p->startup_max_strain;
     // The paper's controller settles slower: half its cap, as the scheduler always assumed.
-    s.strain += c && *c == "paper" ? 0.5 * cap : std::min(cap, kTypicalStartupStrain);
+    s.strain += p->paper() ? 0.5 * cap : std::min(cap, kTypicalStartupStrain);
   }
   s.strain_per_step = rate * dt;
   s.run = s.strain / s.strain_per_step;
@@ -173,12 +184,11 @@ std::optional<JobCost> predict_cost(const CostModel& m, const nlohmann::json& sc
   const double n = nj->get<double>();
   JobCost c;
   c.steps = *steps;
-  const nlohmann::json* type = find_path(scene, "protocol.type");
-  if (type && *type == "fixed_normal_stress") {
-    const double syy = number(scene, "protocol.sigma_yy", 1e-3);
-    c.phi = estimated_phi(syy, number(scene, "protocol.shear_rate", 1e-3) / std::sqrt(syy));
+  const ProtocolSpec protocol = *readable_protocol(scene);  // job_steps read it
+  if (const auto* p = protocol.get_if<FixedNormalStressSpec>()) {
+    c.phi = estimated_phi(p->sigma_yy, p->shear_rate / std::sqrt(p->sigma_yy));
   } else {
-    c.phi = number(scene, "protocol.phi", 0.58);
+    c.phi = protocol.packing_phi();
   }
   double ns = interpolate(m.step_ns, c.phi) + m.build_ns * interpolate(m.builds_per_strain, c.phi) * steps->strain_per_step;
   if (find_path(scene, "lubrication")) ns *= m.wet_factor;

@@ -2,35 +2,22 @@
 
 namespace grains::campaign {
 
-namespace {
-double number_at(const nlohmann::json& o, const char* key) {
-  const auto it = o.find(key);
-  return it != o.end() && it->is_number() ? it->get<double>() : 0.0;
-}
-}  // namespace
-
-ProtocolParameters protocol_parameters(const nlohmann::json& scene) {
-  static const nlohmann::json empty = nlohmann::json::object();
-  const nlohmann::json& pr = scene.contains("protocol") && scene["protocol"].is_object() ? scene["protocol"]
-                             : scene.is_object()                                          ? scene
-                                                                                          : empty;
+ProtocolParameters protocol_parameters(const ProtocolSpec& spec) {
   ProtocolParameters p;
-  p.type = pr.value("type", "");
-  p.shear_rate = pr.contains("shear_rate") ? number_at(pr, "shear_rate") : number_at(pr, "initial_shear_rate");
-  p.phi = p.type == "fixed_normal_stress" ? number_at(pr, "start_phi") : number_at(pr, "phi");
-  p.sigma_yy = number_at(pr, "sigma_yy");
-  p.sigma_xy = number_at(pr, "sigma_xy");
+  p.type = spec.name();
+  p.shear_rate = spec.shear_rate();
+  p.phi = spec.packing_phi();
+  p.held = spec.held_stress();
+  p.set_point = spec.held_set_point();
+  if (const auto* f = spec.get_if<FixedNormalStressSpec>()) p.sigma_yy = f->sigma_yy;
+  if (const auto* f = spec.get_if<FixedShearStressSpec>()) p.sigma_xy = f->sigma_xy;
   return p;
 }
 
-std::string ProtocolParameters::held_stress() const {
-  if (type == "fixed_normal_stress") return "sigma_yy";
-  if (type == "fixed_shear_stress") return "sigma_xy";
-  return "";
-}
-
-double ProtocolParameters::held_set_point() const {
-  return type == "fixed_normal_stress" ? sigma_yy : type == "fixed_shear_stress" ? sigma_xy : 0.0;
+ProtocolParameters protocol_parameters(const nlohmann::json& scene) {
+  const bool whole = scene.is_object() && scene.contains("protocol") && scene["protocol"].is_object();
+  const std::optional<ProtocolSpec> spec = ProtocolSpec::read(whole ? scene["protocol"] : scene);
+  return spec ? protocol_parameters(*spec) : ProtocolParameters{};
 }
 
 }  // namespace grains::campaign

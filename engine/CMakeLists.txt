@@ -19,6 +19,7 @@ add_library(grains_engine
   protocols/fixed_shear_stress.cpp
   prepare/packing.cpp
   scene/schema_validator.cpp
+  scene/protocol_spec.cpp
   scene/scene.cpp
   stats/block_average.cpp
   stats/trend.cpp

@@ -44,7 +44,7 @@ void check_restart_is_bit_exact(const Scene& s, int n) {
   second.load_state(r);
   EXPECT_TRUE(r.at_end());
   for (int k = n; k < 2 * n; ++k) second.step(k % 97 == 0);
-  EXPECT_TRUE(same_bits(straight, second)) << s.protocol.name;
+  EXPECT_TRUE(same_bits(straight, second)) << s.protocol.name();
 }
 
 nlohmann::json results_only(nlohmann::json s) {

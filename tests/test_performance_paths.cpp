@@ -437,7 +437,7 @@ TEST(Integration, KickAheadGivesTheSameTrajectoryBitForBitBetweenControllerActio
   // Fixed normal stress with the relative controller: it acts every 10th step here (1e-3 strain);
   // the steps between take the stress-free, kick-ahead path, the acting ones the full one.
   const Scene s = normal_stress_scene(300, 1e-3, 1e-2, 0.58, 9);
-  ASSERT_EQ(s.protocol.controller, "relative");
+  ASSERT_EQ(s.protocol.get<FixedNormalStressSpec>().controller, "relative");
   check_kick_ahead_is_bit_for_bit(s);
   Simulation sim(s);
   sim.prepare();

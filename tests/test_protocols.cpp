@@ -48,9 +48,10 @@ TEST(FixedNormalStress, PaperControllerHoldsTheSetPointFromAFarStart) {
   // The paper's law. A small box fluctuates strongly (rms of Sigma_yy/SP - 1 ~ 0.4), so it needs
   // a livelier alpha than the paper's 0.1 (which suits N = 2000 at slow rates).
   Scene s = normal_stress_scene(300, 1e-3, 2e-3, 0.52);
-  s.protocol.controller = "paper";
-  s.protocol.gain = 5.0;
-  s.protocol.startup_gain = 50.0;
+  auto& p = s.protocol.get<FixedNormalStressSpec>();
+  p.controller = "paper";
+  p.gain = 5.0;
+  p.startup_gain = 50.0;
   check_holds_the_set_point_from_a_far_start(s);
 }
 
@@ -148,7 +149,7 @@ TEST(FixedNormalStress, EachControllerRefusesTheOthersGains) {
   }
   scene["protocol"]["controller"] = "paper";
   const Scene paper = load_scene(scene);
-  EXPECT_EQ(paper.protocol.gain, 2.0);
+  EXPECT_EQ(paper.protocol.get<FixedNormalStressSpec>().gain, 2.0);
   EXPECT_EQ(paper.json["protocol"]["startup_gain"], 10.0);
   EXPECT_FALSE(paper.json["protocol"].contains("gain_per_strain"));
   scene["protocol"]["gain_per_strain"] = 1.0;
@@ -156,7 +157,7 @@ TEST(FixedNormalStress, EachControllerRefusesTheOthersGains) {
   scene["protocol"].erase("gain");
   scene["protocol"].erase("controller");
   const Scene relative = load_scene(scene);
-  EXPECT_EQ(relative.protocol.gain_per_strain, 1.0);
+  EXPECT_EQ(relative.protocol.get<FixedNormalStressSpec>().gain_per_strain, 1.0);
   EXPECT_EQ(relative.json["protocol"]["startup_gain_per_strain"], 2.0);
   // The scene as run loads back to itself.
   EXPECT_EQ(load_scene(relative.json).json.dump(), relative.json.dump());

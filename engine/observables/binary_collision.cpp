@@ -10,9 +10,7 @@ namespace grains {
 CollisionResult binary_collision(const Scene& scene, double ri, double rj, double vn0, double vt0, double gap) {
   Scene s = scene;
   s.particles.count = 2;
-  s.protocol.type = ProtocolType::FixedVolume;
-  s.protocol.name = "fixed_volume";
-  s.protocol.shear_rate = 0;
+  s.protocol = FixedVolumeSpec{scene.protocol.packing_phi(), 0.0};
   Simulation sim(s);
   ParticleState& p = sim.particles();
   const double side = 20.0 * (ri + rj) + 10.0;

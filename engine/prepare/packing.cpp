@@ -40,7 +40,7 @@ PackingReport generate_packing(const Scene& scene, ParticleState& p, LeesEdwards
   }
 
   const long grow = scene.particles.grow_steps, relax = scene.particles.relax_steps;
-  const double lambda0 = grow > 0 ? std::cbrt(scene.particles.initial_phi / scene.protocol.phi) : 1.0;
+  const double lambda0 = grow > 0 ? std::cbrt(scene.particles.initial_phi / scene.protocol.packing_phi()) : 1.0;
   auto set_scale = [&](double lambda) {
     for (int i = 0; i < n; ++i) p.body[i].radius = lambda * final_radius[p.id[i]];
   };

@@ -47,7 +47,7 @@ namespace {
 // The quantities the progress line shows: those a target-error stop watches (the scene's, else
 // the protocol's, default_target_quantities).
 std::vector<std::string> progress_quantities(const Scene& s) {
-  return s.run.target_quantities.empty() ? default_target_quantities(s.protocol.type) : s.run.target_quantities;
+  return s.run.target_quantities.empty() ? s.protocol.default_target_quantities() : s.run.target_quantities;
 }
 }  // namespace
 
@@ -243,7 +243,7 @@ nlohmann::json Runner::summary() const {
   double max_overlap = 0;
   for (const Sample& x : samples_) max_overlap = std::max(max_overlap, x.max_overlap_ratio);
   out["max_overlap_ratio"] = max_overlap;
-  out["protocol"] = scene_.protocol.name;
+  out["protocol"] = scene_.protocol.name();
   if (nlohmann::json r = sim_.protocol().report(); !r.is_null()) out["set_point"] = r;
   if (sim_.audited()) out["energy_balance"] = sim_.energy_audit_report();
   if (profiles_) out["banding"] = profiles_->banding_summary();
@@ -282,7 +282,7 @@ nlohmann::json Runner::run() {
     std::filesystem::remove(checkpoint_path(opt_.out_dir));
   }
   if (opt_.progress)
-    std::cerr << "[grains] preparing " << scene_.particles.count << " particles at phi " << scene_.protocol.phi << "\n";
+    std::cerr << "[grains] preparing " << scene_.particles.count << " particles at phi " << scene_.protocol.packing_phi() << "\n";
   sim_.prepare();
   st_ = State{};
   st_.phase = sim_.protocol().in_startup() ? static_cast<int>(Phase::Startup) : static_cast<int>(Phase::Transient);

@@ -39,7 +39,7 @@ std::array<double, 3> Scene::box_lengths() const {
   double vs = 0;
   for (std::size_t s = 0; s < counts.size(); ++s)
     vs += counts[s] * 4.0 / 3.0 * std::numbers::pi * std::pow(particles.radii[s], 3);
-  const double volume = vs / protocol.phi;
+  const double volume = vs / protocol.packing_phi();
   const double unit = std::cbrt(volume / (aspect[0] * aspect[1] * aspect[2]));
   return {unit * aspect[0], unit * aspect[1], unit * aspect[2]};
 }
@@ -130,7 +130,7 @@ std::vector<std::string> scene_warnings(const Scene& s) {
     o.str("");
   }
   if (s.lubrication) {
-    const double st = s.protocol.shear_rate / s.lubrication->viscosity;
+    const double st = s.protocol.shear_rate() / s.lubrication->viscosity;
     if (st > 0.1) {
       o << "scene.lubrication.viscosity: the Stokes number gdot_d / eta = " << st
         << " is not small; the flow is not in the viscous limit";
@@ -162,15 +162,6 @@ std::string fmt(double v) {
 }
 
 }  // namespace
-
-std::vector<std::string> default_target_quantities(ProtocolType type) {
-  switch (type) {
-    case ProtocolType::FixedNormalStress: return {"mu", "phi"};
-    case ProtocolType::FixedShearStress: return {"shear_rate", "sigma_yy"};
-    case ProtocolType::FixedVolume: break;
-  }
-  return {"sigma_xy", "sigma_yy"};
-}
 
 Scene load_scene(const nlohmann::json& input) {
   static const SchemaValidator validator("scene.schema.json");
@@ -207,57 +198,8 @@ Scene load_scene(const nlohmann::json& input) {
   s.contact.tangential_stiffness_ratio = jc["tangential_stiffness_ratio"].get<double>();
   s.contact.tangential_damping_ratio = jc["tangential_damping_ratio"].get<double>();
 
-  const auto& jpr = doc["protocol"];
-  const std::string type = jpr["type"].get<std::string>();
-  s.protocol.name = type;
-  if (type == "fixed_volume") {
-    s.protocol.type = ProtocolType::FixedVolume;
-    s.protocol.phi = jpr["phi"].get<double>();
-    s.protocol.shear_rate = jpr["shear_rate"].get<double>();
-  } else if (type == "fixed_normal_stress") {
-    s.protocol.type = ProtocolType::FixedNormalStress;
-    s.protocol.phi = jpr["start_phi"].get<double>();
-    s.protocol.shear_rate = jpr["shear_rate"].get<double>();
-    s.protocol.sigma_yy = jpr["sigma_yy"].get<double>();
-    // Each controller has its own gains; the other's are an error, not silently ignored.
-    auto& jw = doc["protocol"];
-    s.protocol.controller = jpr["controller"].get<std::string>();
-    const bool paper = s.protocol.controller == "paper";
-    for (const char* f : paper ? std::vector<const char*>{"gain_per_strain", "startup_gain_per_strain"}
-                               : std::vector<const char*>{"gain", "startup_gain"})
-      check(!jpr.contains(f), std::string("scene.protocol.") + f,
-            std::string("belongs to the ") + (paper ? "\"relative\"" : "\"paper\"") + " controller, but controller is \"" +
-                s.protocol.controller + "\"; allowed: " +
-                (paper ? "gain and startup_gain (a^3/tau_I)"
-                       : "gain_per_strain and startup_gain_per_strain, or controller \"paper\" for the paper's alpha"));
-    if (paper) {
-      if (!jw.contains("gain")) jw["gain"] = 0.1;
-      if (!jw.contains("startup_gain")) jw["startup_gain"] = 10.0;
-      s.protocol.gain = jw["gain"].get<double>();
-      s.protocol.startup_gain = jw["startup_gain"].get<double>();
-    } else {
-      if (!jw.contains("gain_per_strain")) jw["gain_per_strain"] = 0.4;
-      if (!jw.contains("startup_gain_per_strain")) jw["startup_gain_per_strain"] = 2.0;
-      s.protocol.gain_per_strain = jw["gain_per_strain"].get<double>();
-      s.protocol.startup_gain_per_strain = jw["startup_gain_per_strain"].get<double>();
-    }
-    if (jpr.contains("control_every_steps")) {
-      s.protocol.control_every_steps = jpr["control_every_steps"].get<long>();
-      check(!paper || s.protocol.control_every_steps == 1, "scene.protocol.control_every_steps",
-            "got " + std::to_string(s.protocol.control_every_steps) +
-                "; allowed: 1 with controller \"paper\" (the paper's law acts every step)");
-    }
-    s.protocol.startup_tolerance = jpr["startup_tolerance"].get<double>();
-    s.protocol.startup_max_strain = jpr["startup_max_strain"].get<double>();
-  } else if (type == "fixed_shear_stress") {
-    s.protocol.type = ProtocolType::FixedShearStress;
-    s.protocol.phi = jpr["phi"].get<double>();
-    s.protocol.shear_rate = jpr["initial_shear_rate"].get<double>();
-    s.protocol.sigma_xy = jpr["sigma_xy"].get<double>();
-    s.protocol.gain = jpr["gain"].get<double>();
-    s.protocol.arrest_fraction = jpr["arrest_fraction"].get<double>();
-    s.protocol.arrest_window_strain = jpr["arrest_window_strain"].get<double>();
-  }
+  s.protocol = ProtocolSpec::from_json(doc["protocol"]);
+  s.protocol.complete_json(doc["protocol"]);
 
   const auto& jr = doc["run"];
   const bool dt_given = jr.contains("dt");
@@ -275,7 +217,7 @@ Scene load_scene(const nlohmann::json& input) {
     if (jr.contains("target_quantities")) {
       s.run.target_quantities = jr["target_quantities"].get<std::vector<std::string>>();
     } else {
-      s.run.target_quantities = default_target_quantities(s.protocol.type);
+      s.run.target_quantities = s.protocol.default_target_quantities();
     }
     s.run.max_strain = jr.contains("max_strain") ? jr["max_strain"].get<double>()
                                                  : s.run.transient_strain + 10 * s.run.measure_strain;
@@ -351,8 +293,8 @@ Scene load_scene(const nlohmann::json& input) {
   const double fsum = std::accumulate(s.particles.number_fractions.begin(), s.particles.number_fractions.end(), 0.0);
   check(std::fabs(fsum - 1.0) < 1e-6, "scene.particles.number_fractions",
         "sums to " + fmt(fsum) + "; allowed: fractions that sum to 1");
-  check(s.particles.initial_phi < s.protocol.phi || s.particles.grow_steps == 0, "scene.particles.preparation.initial_phi",
-        "got " + fmt(s.particles.initial_phi) + "; allowed: below the target phi " + fmt(s.protocol.phi));
+  check(s.particles.initial_phi < s.protocol.packing_phi() || s.particles.grow_steps == 0, "scene.particles.preparation.initial_phi",
+        "got " + fmt(s.particles.initial_phi) + "; allowed: below the target phi " + fmt(s.protocol.packing_phi()));
   // The time step first: everything else is measured in steps.
   const TimeStepLimits lim = contact_time_step_limits(s);
   check(s.run.dt <= lim.contact_time / 10, "scene.run.dt",
@@ -360,13 +302,13 @@ Scene load_scene(const nlohmann::json& input) {
             ", fewer than 10 steps (the explicit stability limit is " + fmt(lim.critical) +
             "; beyond t_c/10 the energy balance fails by more than 10%); allowed: dt <= " + fmt(lim.contact_time / 10) +
             ", recommended <= " + fmt(lim.recommended));
-  const std::string rate_field = s.protocol.type == ProtocolType::FixedShearStress ? "initial_shear_rate" : "shear_rate";
-  check(s.protocol.shear_rate > 0, "scene.protocol." + rate_field,
+  const std::string rate_field = s.protocol.shear_rate_field();
+  check(s.protocol.shear_rate() > 0, "scene.protocol." + rate_field,
         "got 0; allowed: > 0 for a sheared run (strain windows need shear)");
-  const double steps_per_sample = s.run.sample_every_strain / (s.protocol.shear_rate * s.run.dt);
+  const double steps_per_sample = s.run.sample_every_strain / (s.protocol.shear_rate() * s.run.dt);
   check(steps_per_sample >= 1, "scene.run.sample_every_strain",
         "got " + fmt(s.run.sample_every_strain) + ", less than one time step of strain (" +
-            fmt(s.protocol.shear_rate * s.run.dt) + "); allowed: >= " + rate_field + " * dt");
+            fmt(s.protocol.shear_rate() * s.run.dt) + "); allowed: >= " + rate_field + " * dt");
 
   const auto L = s.box_lengths();
   const double need = 2.0 * (2.0 * s.max_radius() + s.run.skin);

@@ -11,9 +11,9 @@
 
 #include <nlohmann/json.hpp>
 
-namespace grains {
+#include "scene/protocol_spec.hpp"
 
-enum class ProtocolType { FixedVolume, FixedNormalStress, FixedShearStress };
+namespace grains {
 
 struct Scene {
   struct Particles {
@@ -34,22 +34,7 @@ struct Scene {
     double tangential_stiffness_ratio = 2.0 / 7.0, tangential_damping_ratio = 2.0 / 7.0;
   } contact;
 
-  struct Protocol {
-    ProtocolType type = ProtocolType::FixedVolume;
-    std::string name = "fixed_volume";
-    double phi = 0;          // volume fraction (fixed_normal_stress: of the starting packing)
-    double shear_rate = 0;   // imposed rate (fixed_shear_stress: the initial rate), 1/tau_I
-    double sigma_yy = 0;     // fixed_normal_stress set point
-    double sigma_xy = 0;     // fixed_shear_stress set point
-    double gain = 0;         // fixed_shear_stress; fixed_normal_stress with controller "paper": alpha
-    double startup_gain = 0, startup_tolerance = 0, startup_max_strain = 0;
-    // fixed_normal_stress: "relative" (d ln V / d strain = gain_per_strain * error) or "paper"
-    // (V += gain dt error each step); see protocols/fixed_normal_stress.hpp.
-    std::string controller = "relative";
-    double gain_per_strain = 0.4, startup_gain_per_strain = 2.0;
-    long control_every_steps = 0;  // 0: the controller's default interval
-    double arrest_fraction = 0, arrest_window_strain = 0;
-  } protocol;
+  ProtocolSpec protocol;  // each protocol's own parameters (scene/protocol_spec.hpp)
 
   struct Run {
     double dt = 0.01;
@@ -102,11 +87,6 @@ struct Scene {
 };
 
 // Parses, validates and checks a scene. Throws InputError naming the field and allowed range.
-// The quantities a protocol's curves are made of, and so what its progress line shows with
-// running errors and what a target-error stop watches unless run.target_quantities says
-// otherwise: fixed_volume sigma_xy, sigma_yy; fixed_normal_stress mu, phi; fixed_shear_stress
-// shear_rate, sigma_yy.
-std::vector<std::string> default_target_quantities(ProtocolType type);
 
 Scene load_scene(const nlohmann::json& doc);
 Scene load_scene_file(const std::string& path);

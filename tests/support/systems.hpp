@@ -19,9 +19,7 @@ inline Scene basic_scene(double friction = 0.5, double restitution = 0.5, double
   s.contact.stiffness = 1.0;
   s.contact.friction = friction;
   s.contact.restitution = restitution;
-  s.protocol.type = ProtocolType::FixedVolume;
-  s.protocol.phi = 0.5;
-  s.protocol.shear_rate = shear_rate;
+  s.protocol = FixedVolumeSpec{0.5, shear_rate};
   s.run.dt = dt;
   s.run.skin = 0.3;
   s.threads = 1;
@@ -74,7 +72,7 @@ inline Scene packed_scene(int n, double phi, double shear_rate, std::uint64_t se
   s.particles.seed = seed;
   s.particles.grow_steps = 4000;
   s.particles.relax_steps = 1000;
-  s.protocol.phi = phi;
+  s.protocol.get<FixedVolumeSpec>().phi = phi;
   s.run.transient_strain = 0;
   s.run.measure_strain = 1;
   return s;
@@ -86,23 +84,27 @@ namespace grains::testing {
 
 inline Scene normal_stress_scene(int n, double sigma_yy, double shear_rate, double start_phi, std::uint64_t seed = 3) {
   Scene s = packed_scene(n, start_phi, shear_rate, seed);
-  s.protocol.type = ProtocolType::FixedNormalStress;
-  s.protocol.name = "fixed_normal_stress";
-  s.protocol.sigma_yy = sigma_yy;  // the default (relative) controller at its default gains
-  s.protocol.startup_tolerance = 0.05;
-  s.protocol.startup_max_strain = 2.0;
+  FixedNormalStressSpec p;  // the default (relative) controller at its default gains
+  p.start_phi = start_phi;
+  p.shear_rate = shear_rate;
+  p.sigma_yy = sigma_yy;
+  p.startup_tolerance = 0.05;
+  p.startup_max_strain = 2.0;
+  s.protocol = p;
   return s;
 }
 
 inline Scene shear_stress_scene(int n, double phi, double sigma_xy, double initial_rate, double gain,
                                 std::uint64_t seed = 3) {
   Scene s = packed_scene(n, phi, initial_rate, seed);
-  s.protocol.type = ProtocolType::FixedShearStress;
-  s.protocol.name = "fixed_shear_stress";
-  s.protocol.sigma_xy = sigma_xy;
-  s.protocol.gain = gain;
-  s.protocol.arrest_fraction = 0.01;
-  s.protocol.arrest_window_strain = 0.2;
+  FixedShearStressSpec p;
+  p.phi = phi;
+  p.initial_shear_rate = initial_rate;
+  p.sigma_xy = sigma_xy;
+  p.gain = gain;
+  p.arrest_fraction = 0.01;
+  p.arrest_window_strain = 0.2;
+  s.protocol = p;
   return s;
 }
 
