@@ -1,4 +1,6 @@
 #include "lubrication/squeeze_lubrication.hpp"
+
+#include "lubrication/conjugate_gradient.hpp"
 #include "lubrication/squeeze_law.hpp"
 
 #include <algorithm>
@@ -292,22 +294,25 @@ void SqueezeLubrication::implicit_update(ParticleState& p, const LeesEdwardsBox&
   int it = 0;
   if (res2 > goal2) {
     if (!jacobi) rz = precondition_sgs(r, s);
-    // Search direction s (the first: the preconditioned residual); s = z + beta s is formed in
-    // the product's first pass.
-    const double* znext = nullptr;
-    double beta = 0;
-    while (it < p_.max_iterations) {
-      const double sas = apply(diag_.data(), znext, beta, s, q);
-      const double alpha = rz / sas;
-      double rz_new = 0;
-      kern_->update(alpha, s, q, x, r, jacobi ? inv : nullptr, z, stride, &res2, &rz_new);
-      ++it;
-      if (res2 <= goal2) break;
-      if (!jacobi) rz_new = precondition_sgs(r, z);
-      beta = rz_new / rz;
-      znext = z;
-      rz = rz_new;
-    }
+    // The first search direction s is the preconditioned residual, already in s; later ones,
+    // s = z + beta s, are formed in the product's first pass, and block-Jacobi preconditions r
+    // into z in the update's pass.
+    struct Ops {
+      SqueezeLubrication& sq;
+      bool jacobi;
+      const double* inv;
+      double *x, *r, *z, *q, *s;
+      std::size_t stride;
+      double rz = 0;
+      double product(bool first, double beta) { return sq.apply(sq.diag_.data(), first ? nullptr : z, beta, s, q); }
+      double advance(double alpha) {
+        double r2 = 0;
+        sq.kern_->update(alpha, s, q, x, r, jacobi ? inv : nullptr, z, stride, &r2, &rz);
+        return r2;
+      }
+      double precondition() { return jacobi ? rz : sq.precondition_sgs(r, z); }
+    } ops{*this, jacobi, inv, x, r, z, q, s, stride};
+    it = lub::preconditioned_cg(ops, rz, goal2, p_.max_iterations, res2);
   }
   stats.iterations = it;
   stats.residual = std::sqrt(res2) / ref;

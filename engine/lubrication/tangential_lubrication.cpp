@@ -1,4 +1,6 @@
 #include "lubrication/tangential_lubrication.hpp"
+
+#include "lubrication/conjugate_gradient.hpp"
 #include "lubrication/squeeze_law.hpp"
 
 #include <Eigen/Dense>
@@ -131,24 +133,28 @@ void TangentialLubrication::implicit_update(ParticleState& p, const LeesEdwardsB
   const double goal2 = p_.tolerance * p_.tolerance * res2;
   int it = 0;
   if (res2 > 0) {
-    double rz = precondition(r_.data(), z_.data());
-    s_ = z_;
-    while (it < p_.max_iterations) {
-      const double sas = apply(s_.data(), q_.data());
-      const double alpha = rz / sas;
-      res2 = 0;
-      for (std::size_t k = 0; k < dim; ++k) {
-        x_[k] += alpha * s_[k];
-        r_[k] -= alpha * q_[k];
-        res2 += r_[k] * r_[k];
+    struct Ops {
+      TangentialLubrication& t;
+      std::size_t dim;
+      double product(bool first, double beta) {
+        if (first)
+          t.s_ = t.z_;
+        else
+          for (std::size_t k = 0; k < dim; ++k) t.s_[k] = t.z_[k] + beta * t.s_[k];
+        return t.apply(t.s_.data(), t.q_.data());
       }
-      ++it;
-      if (res2 <= goal2) break;
-      const double rz_new = precondition(r_.data(), z_.data());
-      const double beta = rz_new / rz;
-      for (std::size_t k = 0; k < dim; ++k) s_[k] = z_[k] + beta * s_[k];
-      rz = rz_new;
-    }
+      double advance(double alpha) {
+        double r2 = 0;
+        for (std::size_t k = 0; k < dim; ++k) {
+          t.x_[k] += alpha * t.s_[k];
+          t.r_[k] -= alpha * t.q_[k];
+          r2 += t.r_[k] * t.r_[k];
+        }
+        return r2;
+      }
+      double precondition() { return t.precondition(t.r_.data(), t.z_.data()); }
+    } ops{*this, dim};
+    it = lub::preconditioned_cg(ops, precondition(r_.data(), z_.data()), goal2, p_.max_iterations, res2);
   }
   ++solves_;
   total_iterations_ += it;
