@@ -200,7 +200,7 @@ int breakdown(const Args& a, const Scene& s) {
   double sign = 1;
   const double pair_kick_us = timed(
       [&] {
-        forces.compute(p, box, list, sim.contact_law(), dt, a.threads, false, stats, sign * 0.5 * dt);
+        forces.compute(p, box, list, sim.contact_law(), dt, a.threads, false, stats, HalfKicks{sign * 0.5 * dt, 1});
         sign = -sign;
       },
       reps);

@@ -153,7 +153,7 @@ bool Simulation::compute_forces(bool with_stress, double kick, bool kick_ahead) 
     // the list less), valid until positions or the box change (invalidate_geometry).
     lub::ScreenOutput* near = lubrication_ ? lubrication_->near_pairs(neighbors_.size()) : nullptr;
     if (contact_forces_.compute(particles_, box_, neighbors_, law_, scene_.run.dt, threads_, with_stress, stats_,
-                                kicked ? kick : 0.0, kicked_ahead_ ? 2 : 1, near,
+                                HalfKicks{kick, kicked ? (kicked_ahead_ ? 2 : 1) : 0}, near,
                                 lubrication_ ? lubrication_->params().h_max : 0.0))
       lubrication_->near_pairs_listed(neighbors_.generation());
   }

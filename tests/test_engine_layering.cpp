@@ -68,6 +68,9 @@ TEST(EngineLayering, NoFolderDependsOnItselfThroughOthers) {
   }
   // The contact law is a pure kernel: it needs nothing but core.
   EXPECT_EQ(deps.at("contact"), std::set<std::string>{"core"});
+  // The pair loop does not call the integrator: a fused kick is its write-out's epilogue, on the
+  // particles' own arithmetic (state/half_kick.hpp).
+  EXPECT_FALSE(deps.at("forces").count("integrate"));
 }
 
 }  // namespace

@@ -204,7 +204,7 @@ TEST(LubricationKernels, ContactLoopListsTheSamePairsAsTheScreen) {
     lub::ScreenOutput out{got.i.data(), got.j.data(), got.dx.data(), got.dy.data(), got.dz.data(), got.dvx.data(),
                           got.ri.data(), got.rj.data(), 123};
     ContactStepStats st, st2;
-    ASSERT_TRUE(cf.compute(p, sim.box(), list, law, 0.01, 1, stress, st, 0.0, 1, &out, lp.h_max));
+    ASSERT_TRUE(cf.compute(p, sim.box(), list, law, 0.01, 1, stress, st, HalfKicks{}, &out, lp.h_max));
     EXPECT_FALSE(plain.compute(q, sim.box(), list2, law, 0.01, 1, stress, st2));
     got.count = out.count;
     lub::kernels(SimdPath::Avx512)
@@ -221,7 +221,7 @@ TEST(LubricationKernels, ContactLoopListsTheSamePairsAsTheScreen) {
     // Two threads: no listing (the ranges would list out of order); the caller screens itself.
     ParticleState r = sim.particles();
     NeighborList list3 = sim.neighbors();
-    EXPECT_FALSE(cf.compute(r, sim.box(), list3, law, 0.01, 2, stress, st, 0.0, 1, &out, lp.h_max));
+    EXPECT_FALSE(cf.compute(r, sim.box(), list3, law, 0.01, 2, stress, st, HalfKicks{}, &out, lp.h_max));
   }
 }
 

@@ -475,7 +475,7 @@ TEST(Integration, KickInTheContactLoopIsComputeThenKickBitForBit) {
       ContactStepStats sa, sb;
       fa.compute(a.p, a.box, a.list, law, 0.01, threads, true, sa);
       kick(a.p, 0.005, threads, k);
-      fb.compute(b.p, b.box, b.list, law, 0.01, threads, true, sb, 0.005);
+      fb.compute(b.p, b.box, b.list, law, 0.01, threads, true, sb, HalfKicks{0.005, 1});
       EXPECT_EQ(std::memcmp(a.p.body.data(), b.p.body.data(), a.p.size() * sizeof(Body)), 0);
       EXPECT_TRUE(same_bits(a.p.force, b.p.force) && same_bits(a.p.torque, b.p.torque));
       EXPECT_EQ(std::memcmp(sa.virial.data(), sb.virial.data(), sizeof(sa.virial)), 0);

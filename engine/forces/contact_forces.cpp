@@ -11,7 +11,6 @@
 #include <string>
 
 #include "core/error.hpp"
-#include "integrate/velocity_verlet.hpp"
 
 namespace grains {
 
@@ -101,10 +100,14 @@ void ContactForces::set_kernel(PairKernel k) {
 
 bool ContactForces::compute(ParticleState& p, const LeesEdwardsBox& box, NeighborList& list,
                             const HookeanContact& law, double dt, int threads, bool with_stress,
-                            ContactStepStats& stats, double kick, int kicks, lub::ScreenOutput* near,
+                            ContactStepStats& stats, HalfKicks kicks, lub::ScreenOutput* near,
                             double near_h_max) {
-  if (with_stress) return run<true>(p, box, list, law, dt, threads, stats, kick, kicks, near, near_h_max);
-  return run<false>(p, box, list, law, dt, threads, stats, kick, kicks, near, near_h_max);
+  const bool kick = kicks.times > 0;
+  if (with_stress)
+    return kick ? run<true, true>(p, box, list, law, dt, threads, stats, kicks, near, near_h_max)
+                : run<true, false>(p, box, list, law, dt, threads, stats, kicks, near, near_h_max);
+  return kick ? run<false, true>(p, box, list, law, dt, threads, stats, kicks, near, near_h_max)
+              : run<false, false>(p, box, list, law, dt, threads, stats, kicks, near, near_h_max);
 }
 
 void ContactForces::plan(const NeighborList& list, std::size_t n, int nt) {
@@ -157,10 +160,10 @@ void ContactForces::plan(const NeighborList& list, std::size_t n, int nt) {
   plan_pairs_ = np;
 }
 
-template <bool kStress>
+template <bool kStress, bool kKick>
 bool ContactForces::run(ParticleState& p, const LeesEdwardsBox& box, NeighborList& list,
                         const HookeanContact& law, double dt, int threads, ContactStepStats& stats,
-                        double kick, int kicks, lub::ScreenOutput* near, double near_h_max) {
+                        HalfKicks kicks, lub::ScreenOutput* near, double near_h_max) {
   const std::size_t n = p.size();
   const int nt = std::max(1, threads);
   plan(list, n, nt);
@@ -221,19 +224,18 @@ bool ContactForces::run(ParticleState& p, const LeesEdwardsBox& box, NeighborLis
     }
 #if defined(GRAINS_HAVE_AVX512_KERNEL)
     if (vec) {
-      pair_loop::avx512_write_out(w, force, torque, p.body.data(), kick, lo, hi, kicks);
+      pair_loop::avx512_write_out(w, force, torque, p.body.data(), kicks, lo, hi);
       return;
     }
 #endif
-    if (kick != 0) {
+    if constexpr (kKick) {  // the epilogue: the half kicks with the new force and torque
       Body* __restrict body = p.body.data();
       for (std::int32_t m = lo; m < hi; ++m) {
         const Vec3 f{w[m].fx, w[m].fy, w[m].fz}, t{w[m].tx, w[m].ty, w[m].tz};
         force[m] = f;
         torque[m] = t;
         w[m] = Wrench{};
-        kick_one(body[m], f, t, kick);
-        if (kicks == 2) kick_one(body[m], f, t, kick);
+        for (int k = 0; k < kicks.times; ++k) kick_one(body[m], f, t, kicks.h);
       }
       return;
     }

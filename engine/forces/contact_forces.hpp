@@ -25,6 +25,7 @@
 #include "core/simd.hpp"
 #include "core/tensor3.hpp"
 #include "neighbor/neighbor_list.hpp"
+#include "state/half_kick.hpp"
 #include "state/lees_edwards_box.hpp"
 #include "state/particles.hpp"
 
@@ -48,16 +49,17 @@ class ContactForces {
  public:
   ContactForces();  // default_kernel()
 
-  // Overwrites p.force and p.torque with the contact forces. With kick != 0 the pass that writes
-  // them out also applies the half kick v += kick F/m, w += kick T/I with them (the operations
-  // of integrate/velocity_verlet's kick(), the same bits): one pass over the particles less.
-  // kicks = 2 applies it twice in a row (the next step's first half kick too, as its own pass would).
+  // Overwrites p.force and p.torque with the contact forces. The pass that writes them out ends
+  // with an epilogue, chosen at compile time: none, or the half kicks `kicks` (state/
+  // half_kick.hpp; kicks.times > 0) with the new force and torque, the same bits as the
+  // integrator's kick pass, one pass over the particles less (2: the next step's first half kick
+  // too, as its own pass would).
   // near (wet scenes): also list the pairs with gap <= near_h_max into it, as the lubrication's
   // screen would (lub::Kernels::screen: the same pairs and values, in list order), when the
   // AVX-512 kernel runs on one thread; returns whether it did (else near is untouched).
   bool compute(ParticleState& p, const LeesEdwardsBox& box, NeighborList& list,
                const HookeanContact& law, double dt, int threads, bool with_stress,
-               ContactStepStats& stats, double kick = 0, int kicks = 1, lub::ScreenOutput* near = nullptr,
+               ContactStepStats& stats, HalfKicks kicks = {}, lub::ScreenOutput* near = nullptr,
                double near_h_max = 0);
 
   // The particle ranges of the threads of the last call (threads + 1 bounds), for the
@@ -78,9 +80,9 @@ class ContactForces {
   static const char* kernel_name(PairKernel k);
 
  private:
-  template <bool kStress>
+  template <bool kStress, bool kKick>
   bool run(ParticleState& p, const LeesEdwardsBox& box, NeighborList& list,
-           const HookeanContact& law, double dt, int threads, ContactStepStats& stats, double kick, int kicks,
+           const HookeanContact& law, double dt, int threads, ContactStepStats& stats, HalfKicks kicks,
            lub::ScreenOutput* near, double near_h_max);
   // Thread ranges and spill slots for this list and thread count (kept until either changes).
   void plan(const NeighborList& list, std::size_t n, int threads);

@@ -14,6 +14,7 @@
 
 #include "core/vec3.hpp"
 #include "lubrication/lubrication_kernels.hpp"
+#include "state/half_kick.hpp"
 #include "state/particles.hpp"
 
 namespace grains::pair_loop {
@@ -79,11 +80,11 @@ std::size_t avx512_forces_spill_stress(const Params& p, const Range& r, Accum& a
 // One range (no spill slots), also listing the pairs near contact into r.near.
 std::size_t avx512_forces_near(const Params& p, const Range& r, Accum& a);
 std::size_t avx512_forces_stress_near(const Params& p, const Range& r, Accum& a);
-// Particles [lo, hi): force and torque out of the rows, rows cleared, and with kick != 0 the
-// half kick v += kick F/m, w += kick T/I (the integrator's kick_one, the same bits), `kicks`
-// times in a row (2: this step's second half kick and the next step's first, as two passes).
-void avx512_write_out(Wrench* w, Vec3* force, Vec3* torque, Body* body, double kick, std::int32_t lo, std::int32_t hi,
-                      int kicks = 1);
+// Particles [lo, hi): force and torque out of the rows, rows cleared, and the epilogue `kicks`
+// (state/half_kick.hpp: kicks.times half kicks of kicks.h with the new force and torque; none
+// when times is 0), the same bits as kick_one.
+void avx512_write_out(Wrench* w, Vec3* force, Vec3* torque, Body* body, HalfKicks kicks, std::int32_t lo,
+                      std::int32_t hi);
 #endif
 
 }  // namespace grains::pair_loop

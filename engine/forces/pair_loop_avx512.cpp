@@ -20,6 +20,7 @@
 
 #include "forces/pair_loop.hpp"
 #include "core/avx512_ops.hpp"
+#include "state/half_kick_avx512.hpp"
 #include "lubrication/near_pairs_avx512.hpp"
 
 namespace grains::pair_loop {
@@ -502,10 +503,10 @@ std::size_t run(const Params& P, const Range& R, Accum& A) {
 
 }  // namespace
 
-void avx512_write_out(Wrench* w, Vec3* force, Vec3* torque, Body* body, double kick, std::int32_t lo, std::int32_t hi,
-                      int kicks) {
+void avx512_write_out(Wrench* w, Vec3* force, Vec3* torque, Body* body, HalfKicks kicks, std::int32_t lo,
+                      std::int32_t hi) {
   const __m512d zero = _mm512_setzero_pd();
-  if (kick == 0) {
+  if (kicks.times == 0) {
     for (std::int32_t m = lo; m < hi; ++m) {
       const __m512d row = _mm512_load_pd(&w[m].fx);  // [F 0 T 0]
       _mm256_mask_storeu_pd(&force[m].x, 0x7, _mm512_castpd512_pd256(row));
@@ -514,9 +515,8 @@ void avx512_write_out(Wrench* w, Vec3* force, Vec3* torque, Body* body, double k
     }
     return;
   }
-  // One particle per register, as the integrator's AVX-512 kick: [T | F] times [h/I | h/m].
-  const __m512d h = _mm512_set1_pd(kick);
-  const __m512i spread = _mm512_setr_epi64(4, 4, 4, 4, 3, 3, 3, 3);
+  // The epilogue: the half kicks, one particle per register (state/half_kick_avx512.hpp).
+  const __m512d h = _mm512_set1_pd(kicks.h);
   for (std::int32_t m = lo; m < hi; ++m) {
     const __m512d row = _mm512_load_pd(&w[m].fx);  // [F 0 T 0]
     _mm256_mask_storeu_pd(&force[m].x, 0x7, _mm512_castpd512_pd256(row));
@@ -524,14 +524,7 @@ void avx512_write_out(Wrench* w, Vec3* force, Vec3* torque, Body* body, double k
     _mm512_store_pd(&w[m].fx, zero);
     double* rec = &body[m].x;
     __m512d r0 = _mm512_load_pd(rec), r1 = _mm512_load_pd(rec + 8);
-    const __m512d k = _mm512_permutexvar_pd(spread, mul(h, r1));  // [h/I x4 | h/m x4]
-    const __m512d dv = mul(k, _mm512_shuffle_f64x2(row, row, 0x4E));  // [h/I T . | h/m F .]
-    r0 = _mm512_mask_add_pd(r0, 0x70, r0, dv);
-    r1 = _mm512_mask_add_pd(r1, 0x07, r1, dv);
-    if (kicks == 2) {
-      r0 = _mm512_mask_add_pd(r0, 0x70, r0, dv);
-      r1 = _mm512_mask_add_pd(r1, 0x07, r1, dv);
-    }
+    avx512_kick_rows(h, _mm512_shuffle_f64x2(row, row, 0x4E), r0, r1, kicks.times);  // [T 0 | F 0]
     _mm512_store_pd(rec, r0);
     _mm512_store_pd(rec + 8, r1);
   }

@@ -3,22 +3,11 @@
 // sphere's contact law needs only its spin). A step is kick(dt/2), drift(dt), forces,
 // kick(dt/2); forces therefore see the half-step velocities, as in LAMMPS nve/sphere.
 #include "core/simd.hpp"
+#include "state/half_kick.hpp"
 #include "state/lees_edwards_box.hpp"
 #include "state/particles.hpp"
 
 namespace grains {
-
-// One particle's half kick: v += h F/m, w += h T/I (the operations every kick path repeats, in
-// this order, so that all of them give the same bits).
-inline void kick_one(Body& b, const Vec3& f, const Vec3& t, double h) {
-  const double hm = h * b.inv_mass, hi = h * b.inv_inertia;
-  b.vx += hm * f.x;
-  b.vy += hm * f.y;
-  b.vz += hm * f.z;
-  b.wx += hi * t.x;
-  b.wy += hi * t.y;
-  b.wz += hi * t.z;
-}
 
 struct DriftResult {
   double max_displacement = 0;  // largest non-affine displacement since the neighbour build

@@ -9,6 +9,7 @@
 
 #include "core/avx512_ops.hpp"
 #include "integrate/verlet_kernels.hpp"
+#include "state/half_kick_avx512.hpp"
 
 namespace grains::verlet {
 namespace {
@@ -21,12 +22,7 @@ struct Consts {
 GRAINS_INLINE void kick_rows(const Consts& C, const Move& m, std::size_t i, __m512d& r0, __m512d& r1) {
   const __m256d f = _mm256_maskz_loadu_pd(0x7, &m.force[i].x);
   const __m256d t = _mm256_maskz_loadu_pd(0x7, &m.torque[i].x);
-  const __m512d tf = _mm512_insertf64x4(_mm512_castpd256_pd512(t), f, 1);             // [T 0 | F 0]
-  const __m512d hh = _mm512_mul_pd(C.h, r1);                                          // lane 3: h/m, 4: h/I
-  const __m512d k = _mm512_permutexvar_pd(_mm512_setr_epi64(4, 4, 4, 4, 3, 3, 3, 3), hh);
-  const __m512d dv = _mm512_mul_pd(k, tf);                                            // [hi T 0 | hm F 0]
-  r0 = _mm512_mask_add_pd(r0, 0x70, r0, dv);
-  r1 = _mm512_mask_add_pd(r1, 0x07, r1, dv);
+  avx512_kick_rows(C.h, _mm512_insertf64x4(_mm512_castpd256_pd512(t), f, 1), r0, r1);  // [T 0 | F 0]
 }
 
 template <bool kKick>
