@@ -22,20 +22,32 @@ BistabilityResult analyse_series(const StatePoint& point, const std::string& qua
 }
 
 std::vector<BistabilityResult> analyse_bistability(campaign::Store& store, const Selection& sel,
-                                                   const BistabilityOptions& o) {
+                                                   const BistabilityOptions& o, std::vector<StatePoint>* without_series) {
   const std::vector<StatePoint> points = load_state_points(store, sel);
   std::vector<BistabilityResult> out;
+  std::size_t unseries = 0, of_protocols = 0;
   for (const StatePoint& p : points) {
     if (!o.protocols.empty() && std::find(o.protocols.begin(), o.protocols.end(), p.protocol) == o.protocols.end())
       continue;
+    ++of_protocols;
+    if (o.include && !o.include(p)) continue;
     std::vector<double> pooled;
     for (const std::string& job : p.job_ids) {
-      const std::vector<double> s = job_series(store, job, o.quantity);
+      const std::vector<double> s = stored_job_series(store, job, o.quantity);
       pooled.insert(pooled.end(), s.begin(), s.end());
+    }
+    if (pooled.empty()) {
+      ++unseries;
+      if (without_series) without_series->push_back(p);
+      continue;
     }
     out.push_back(analyse_series(p, o.quantity, std::move(pooled), o));
   }
-  if (out.empty()) {
+  if (out.empty() && unseries > 0)
+    throw InputError(std::to_string(unseries) + " state point(s) in " + store.path() +
+                     " would do, but the store kept no measured time series for their jobs (store.timeseries = "
+                     "\"none\", or dropped when the store was packed)");
+  if (out.empty() && of_protocols == 0) {
     std::string which;
     for (const std::string& s : o.protocols) which += (which.empty() ? "" : ", ") + s;
     throw InputError("no finished " + (which.empty() ? std::string("") : which + " ") + "state points in " + store.path() +

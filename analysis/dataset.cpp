@@ -207,6 +207,15 @@ std::vector<StatePoint> load_state_points(Store& store, const Selection& sel) {
 }
 
 std::vector<double> job_series(Store& store, const std::string& job_id, const std::string& column, bool measured_only) {
+  std::vector<double> out = stored_job_series(store, job_id, column, measured_only);
+  if (out.empty())
+    throw InputError("no " + std::string(measured_only ? "measured " : "") + "time series rows for job " + job_id +
+                     " in " + store.path() + " (store.timeseries = \"none\" keeps none)");
+  return out;
+}
+
+std::vector<double> stored_job_series(Store& store, const std::string& job_id, const std::string& column,
+                                      bool measured_only) {
   if (!has_column(store, "timeseries", column))
     throw InputError("the time series in " + store.path() + " have no column '" + column +
                      "' (was the campaign run with store.timeseries = \"none\"?)");
@@ -218,9 +227,6 @@ std::vector<double> job_series(Store& store, const std::string& job_id, const st
   std::vector<double> out;
   while (st.step())
     if (!st.is_null(0)) out.push_back(st.real(0));
-  if (out.empty())
-    throw InputError("no " + std::string(measured_only ? "measured " : "") + "time series rows for job " + job_id +
-                     " in " + store.path() + " (store.timeseries = \"none\" keeps none)");
   return out;
 }
 

@@ -53,6 +53,10 @@ campaign::Store open_store(const std::string& path);
 std::vector<StatePoint> load_state_points(campaign::Store& store, const Selection& selection);
 
 // One column of a job's stored time series (measured rows only by default), in sampling order.
+// A job's series as stored: empty when the store kept none for it (its store.timeseries policy,
+// or a pack that dropped them); InputError when the store has no such column at all.
+std::vector<double> stored_job_series(campaign::Store& store, const std::string& job_id, const std::string& column,
+                                      bool measured_only = true);
 std::vector<double> job_series(campaign::Store& store, const std::string& job_id, const std::string& column,
                                bool measured_only = true);
 double job_sample_strain(campaign::Store& store, const std::string& job_id);  // run.sample_every_strain

@@ -346,18 +346,21 @@ void plot_histogram_panel(Figure& f, const std::string& name, const Histogram& h
 
 // The bistability results the histograms and timeseries figures draw, filtered by the options.
 std::vector<BistabilityResult> chosen_results(campaign::Store& store, const PlotOptions& o) {
-  std::vector<BistabilityResult> results = analyse_bistability(store, o.selection, o.bistability);
-  std::erase_if(results, [&](const BistabilityResult& r) {
-    if (o.shear_rate > 0 && std::fabs(r.point.set_shear_rate - o.shear_rate) > 1e-6 * o.shear_rate) return true;
+  // The points the options choose, before any series is read (a store may keep series only for
+  // some of them).
+  BistabilityOptions bo = o.bistability;
+  bo.include = [&o](const StatePoint& p) {
+    if (o.shear_rate > 0 && std::fabs(p.set_shear_rate - o.shear_rate) > 1e-6 * o.shear_rate) return false;
     if (!o.phi_targets.empty() && std::none_of(o.phi_targets.begin(), o.phi_targets.end(),
-                                               [&](double p) { return std::fabs(p - r.point.set_phi) < 1e-9; }))
-      return true;
+                                               [&](double phi) { return std::fabs(phi - p.set_phi) < 1e-9; }))
+      return false;
     if (!o.state_points.empty() &&
         std::none_of(o.state_points.begin(), o.state_points.end(),
-                     [&](const std::string& id) { return r.point.state_point_id.rfind(id, 0) == 0; }))
-      return true;
-    return false;
-  });
+                     [&](const std::string& id) { return p.state_point_id.rfind(id, 0) == 0; }))
+      return false;
+    return true;
+  };
+  std::vector<BistabilityResult> results = analyse_bistability(store, o.selection, bo);
   if (results.empty()) throw InputError("figure " + o.figure + ": no state point matches --phi, --shear-rate and --state-point");
   if (results.size() > 12)
     throw InputError("figure " + o.figure + ": " + std::to_string(results.size()) +

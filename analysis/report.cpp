@@ -56,7 +56,8 @@ std::vector<Section> protocol_sections(campaign::Store& store, const AnalysisOpt
 }
 
 std::vector<Section> bistability_sections(campaign::Store& store, const AnalysisOptions& o) {
-  const std::vector<BistabilityResult> results = analyse_bistability(store, o.selection, o.bistability);
+  std::vector<StatePoint> without_series;
+  const std::vector<BistabilityResult> results = analyse_bistability(store, o.selection, o.bistability, &without_series);
   Section s;
   s.name = "bistability";
   s.title = "P(" + o.bistability.quantity + ") of each state point: one or two Gaussians (" +
@@ -75,6 +76,14 @@ std::vector<Section> bistability_sections(campaign::Store& store, const Analysis
                       Cell::num(f.chosen_components), Cell::num(f.criterion_one - f.criterion_two), lo, hi, weight,
                       f.chosen_components == 2 ? Cell::num(f.bimodal_fraction) : Cell{}, Cell::num(ashman_d(f.two)),
                       std::isfinite(mean.mean) ? Cell::val(mean) : Cell{}});
+  }
+  if (!without_series.empty()) {
+    std::ostringstream w;
+    w << without_series.size() << " state point(s) left out: the store kept no time series for their jobs (";
+    for (std::size_t k = 0; k < without_series.size() && k < 6; ++k)
+      w << (k ? "; " : "") << "phi " << without_series[k].set_phi << " at " << without_series[k].set_shear_rate;
+    w << (without_series.size() > 6 ? "; ..." : "") << ")";
+    s.notes.push_back(w.str());
   }
   s.notes.push_back("delta_criterion = criterion(1 Gaussian) - criterion(2 Gaussians): > 0 chooses two. A chosen "
                     "two-component fit with a single maximum is one stationary value (peak_high empty).");

@@ -184,6 +184,32 @@ TEST(AnalysisCli, BistabilityFindsTheBistablePointAndOnlyIt) {
   EXPECT_NE(out.find("±"), std::string::npos);
 }
 
+TEST(AnalysisCli, StatePointsWhoseSeriesWereNotKeptAreLeftOutAndNamed) {
+  // A packed store keeps time series only where a figure reads them (scripts/fig1.sh): the
+  // bistability analysis and its figures use the points that have them and name the others.
+  ScratchDir dir("analysis");
+  const std::string db = synthetic_store(dir);
+  {
+    Store store(db, Store::Access::Write);
+    store.db().exec("DELETE FROM timeseries WHERE job_id IN (SELECT j.job_id FROM jobs j JOIN state_points sp USING "
+                    "(state_point_id) WHERE json_extract(sp.scene, '$.protocol.phi') = 0.6)");
+  }
+  std::string out, err;
+  ASSERT_EQ(cli(dir, {"analyse", db, "--what", "bistability", "--format", "json"}, &out, &err), 0) << err;
+  const nlohmann::json j = nlohmann::json::parse(out);
+  const auto& rows = j["bistability"]["rows"];
+  ASSERT_EQ(rows.size(), 2u);  // phi = 0.592 and 0.5925 at 1e-4 keep theirs
+  for (const auto& r : rows) EXPECT_NE(r["phi"].get<double>(), 0.6);
+  EXPECT_NE(j["bistability"].dump().find("2 state point(s) left out: the store kept no time series"), std::string::npos)
+      << j["bistability"].dump();
+  if (!have_gnuplot()) return;
+  ASSERT_EQ(cli(dir, {"plot", db, "--figure", "histograms", "--shear-rate", "1e-4", "--out", dir.path("h.png")}, &out, &err), 0)
+      << err;
+  EXPECT_TRUE(is_png(dir.path("h.png")));
+  EXPECT_EQ(cli(dir, {"plot", db, "--figure", "timeseries", "--phi", "0.6", "--out", dir.path("t.png")}, &out, &err), 2);
+  EXPECT_NE(err.find("kept no measured time series"), std::string::npos) << err;
+}
+
 TEST(AnalysisCli, JobsThatMissedTheirSetPointOrDriftAreLeftOutAndListed) {
   // Issue 15's rule: off by more than 1 % AND more than 2 standard errors, or drifting in a curve
   // quantity, and the job is not part of the curves (unless --keep-unheld).
