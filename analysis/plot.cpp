@@ -377,21 +377,55 @@ std::string point_label(const StatePoint& p) {
   std::ostringstream t;
   std::string protocol = p.protocol;
   std::replace(protocol.begin(), protocol.end(), '_', ' ');
-  t << protocol << " φ = " << p.set_phi << ", γ̇_d = " << p.set_shear_rate;
+  if (p.protocol == "fixed_normal_stress")  // its phi is only where it started
+    t << "fixed Σ_{yy} = " << p.set_sigma_yy << ", γ̇_d = " << p.set_shear_rate;
+  else if (p.protocol == "fixed_shear_stress")
+    t << "fixed Σ_{xy} = " << p.set_sigma_xy << ", φ = " << p.set_phi;
+  else
+    t << protocol << " φ = " << p.set_phi << ", γ̇_d = " << p.set_shear_rate;
   return t.str();
+}
+
+// A time-series column as gnuplot (enhanced) writes it.
+std::string quantity_label(const std::string& q) {
+  if (q == "sigma_xy") return "Σ_{xy}";
+  if (q == "sigma_yy") return "Σ_{yy}";
+  if (q == "phi") return "φ";
+  if (q == "shear_rate") return "γ̇_d";
+  return q;
+}
+
+std::string protocol_phrase(const std::string& protocol) {
+  if (protocol == "fixed_normal_stress") return "at fixed Σ_{yy}";
+  if (protocol == "fixed_shear_stress") return "at fixed Σ_{xy}";
+  return "at fixed volume";
 }
 
 void figure_timeseries(campaign::Store& store, const PlotOptions& o) {
   const std::vector<BistabilityResult> results = chosen_results(store, o);
   Figure f(o);
   std::ostringstream& s = f.script();
-  s << "set xlabel 'strain γ̇t (measured window, realisations one after another)'\nset ylabel 'Σ_{xy}'\n"
-    << "set logscale y\nset format y '10^{%L}'\nset key below font ',10'\n"
-    << "set title 'Σ_{xy} at fixed volume, every " << num(job_sample_strain(store, results[0].point.job_ids[0]))
-    << " strain; dotted: stationary values (maxima of the chosen fit)'\n";
+  const std::string q = quantity_label(o.bistability.quantity);
+  // Fig. 1e: the held stress of a fixed-stress run, on a linear scale with its set point;
+  // Fig. 1f: Sigma_xy at fixed volume, on a log scale (its two branches differ by decades).
+  const std::string& protocol = results[0].point.protocol;
+  const bool held = (protocol == "fixed_normal_stress" && o.bistability.quantity == "sigma_yy") ||
+                    (protocol == "fixed_shear_stress" && o.bistability.quantity == "sigma_xy");
+  s << "set xlabel 'strain γ̇t (measured window, realisations one after another)'\nset ylabel '" << q << "'\n"
+    << (held ? "" : "set logscale y\nset format y '10^{%L}'\n") << "set key below font ',10'\n"
+    << "set title '" << q << " " << protocol_phrase(protocol) << ", every "
+    << num(job_sample_strain(store, results[0].point.job_ids[0]))
+    << " strain; dotted: stationary values (maxima of the chosen fit)" << (held ? "; dashed: set point" : "") << "'\n";
   std::ostringstream plot;
   plot << "plot ";
   int arrow = 1;
+  for (std::size_t k = 0; held && k < results.size(); ++k) {
+    const StatePoint& p = results[k].point;
+    const double sp = protocol == "fixed_normal_stress" ? p.set_sigma_yy : p.set_sigma_xy;
+    if (sp > 0)
+      s << "set arrow " << arrow++ << " from graph 0, first " << num(sp) << " to graph 1, first " << num(sp)
+        << " nohead dt 2 lw 2 lc rgb 'black'\n";
+  }
   for (std::size_t k = 0; k < results.size(); ++k) {
     const BistabilityResult& r = results[k];
     const double ds = job_sample_strain(store, r.point.job_ids[0]);
@@ -415,8 +449,7 @@ void figure_histograms(campaign::Store& store, const PlotOptions& o) {
   const int cols = results.size() <= 1 ? 1 : (results.size() <= 4 ? 2 : 3);
   const int rows = static_cast<int>((results.size() + cols - 1) / cols);
   f.script() << "set multiplot layout " << rows << "," << cols << " title 'P("
-             << (o.bistability.quantity == "sigma_xy" ? std::string("Σ_{xy}") : o.bistability.quantity)
-             << ") with one- and two-Gaussian fits (dotted: stationary values)'\nset key top right font ',9'\n"
+             << quantity_label(o.bistability.quantity) << ") with one- and two-Gaussian fits (dotted: stationary values)'\nset key top right font ',9'\n"
              << "set format y ''\n";
   for (std::size_t k = 0; k < results.size(); ++k) {
     const BistabilityResult& r = results[k];

@@ -28,6 +28,7 @@ struct PlotArgs {
   std::vector<double> phi;
   double shear_rate = 0;
   std::vector<std::string> protocols = {"fixed_volume"};
+  std::string quantity = "sigma_xy";
   bool keep_unheld = false;
 };
 
@@ -80,7 +81,7 @@ int plot(const PlotArgs& a) {
   o.shear_rate = a.shear_rate;
   o.data_dir = a.data_dir;
   o.title = a.title;
-  o.bistability = bistability_options(a.criterion, a.protocols, "sigma_xy", 200);
+  o.bistability = bistability_options(a.criterion, a.protocols, a.quantity, 200);
   make_plot(store, o);
   std::cout << "wrote " << a.out << "\n";
   return 0;
@@ -143,7 +144,10 @@ void add_analysis_commands(CLI::App& app, Action& action) {
       ->allow_extra_args(false)
       ->delimiter(',');
   pl->add_option("--shear-rate", p->shear_rate, "histograms, timeseries: only state points at this shear rate");
-  pl->add_option("--protocols", p->protocols, "histograms: protocols whose state points are drawn (default fixed_volume; 'all')")
+  pl->add_option("--quantity", p->quantity,
+                 "histograms, timeseries: the time-series column drawn (default sigma_xy; sigma_yy with --protocols "
+                 "fixed_normal_stress: the held stress against its set point, Fig. 1e)");
+  pl->add_option("--protocols", p->protocols, "histograms, timeseries: protocols whose state points are drawn (default fixed_volume; 'all')")
       ->allow_extra_args(false)  // one value list per option, so DB may follow
       ->delimiter(',');
   pl->add_option("--criterion", p->criterion, "histograms, spacetime: bic (default) or aic")->check(CLI::IsMember({"bic", "aic"}));

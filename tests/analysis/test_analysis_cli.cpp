@@ -363,6 +363,15 @@ TEST(AnalysisCli, FiguresAreDrawn) {
   EXPECT_FALSE(std::filesystem::exists(dir.path("h_data/hist_2.dat")));
   EXPECT_EQ(cli(dir, {"plot", db, "--figure", "histograms", "--phi", "0.3", "--out", dir.path("h.png")}, &out, &err), 2);
   EXPECT_NE(err.find("no state point matches"), std::string::npos) << err;
+  // Fig. 1e: the held Sigma_yy of a fixed-Sigma_yy point against its set point (dashed).
+  ASSERT_EQ(cli(dir, {"plot", db, "--figure", "timeseries", "--protocols", "fixed_normal_stress", "--quantity", "sigma_yy",
+                      "--campaign", "fns", "--shear-rate", "1e-4", "--out", dir.path("e.png"), "--data-dir", dir.path("e_data")},
+                &out, &err), 0) << err;
+  EXPECT_TRUE(is_png(dir.path("e.png")));
+  const std::string gp = read_text(dir.path("e_data/figure.gp"));
+  EXPECT_NE(gp.find("first 0.001 to graph 1, first 0.001 nohead dt 2"), std::string::npos) << gp;  // Sigma_yy = 1e-3
+  EXPECT_NE(gp.find("fixed Σ_{yy} = 0.004"), std::string::npos) << gp;
+  EXPECT_EQ(gp.find("logscale"), std::string::npos) << gp;
 }
 
 TEST(AnalysisCli, WetCampaignIsAnalysedAndDrawnAgainstJ) {
