@@ -4,6 +4,7 @@ add_library(grains_analysis
   dataset.cpp
   reconstruction.cpp
   slopes.cpp
+  flow_exponents.cpp
   bistability.cpp
   banding.cpp
   report.cpp

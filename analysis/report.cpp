@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "analysis/banding.hpp"
+#include "analysis/flow_exponents.hpp"
 #include "analysis/reconstruction.hpp"
 #include "analysis/slopes.hpp"
 #include "campaign/text_table.hpp"
@@ -198,6 +199,30 @@ std::vector<Section> slope_sections(campaign::Store& store, const AnalysisOption
   return {sl, win, id};
 }
 
+std::vector<Section> flow_sections(campaign::Store& store, const AnalysisOptions& o) {
+  const std::vector<StatePoint> points = load_state_points(store, o.selection);
+  const std::vector<FlowExponent> ex = flow_exponents(points, o.fit_max_rate);
+  if (ex.empty())
+    throw InputError("the flow exponents need fixed_volume state points at two or more shear rates of one phi; " +
+                     store.path() + " has none");
+  Section s;
+  s.name = "flow_exponents";
+  s.title = "rate exponents of the fixed-volume flow curves, n = d ln Sigma / d ln shear_rate at fixed phi";
+  s.columns = {"phi", "quantity", "kind", "shear_rate_lo", "shear_rate_hi", "points", "exponent", "chi2_per_dof"};
+  for (const FlowExponent& e : ex)
+    s.rows.push_back({Cell::num(e.phi), Cell::str(e.quantity), Cell::str(e.fit ? "fit" : "local"), Cell::num(e.rate_lo),
+                      Cell::num(e.rate_hi), Cell::num(e.points), Cell::val(e.exponent),
+                      e.fit ? Cell::num(e.chi2_per_dof) : Cell{}});
+  std::ostringstream t;
+  t << "local: between consecutive rates, error from the two points' relative errors; fit: weighted least squares of "
+       "ln Sigma on ln shear_rate over the rates <= "
+    << o.fit_max_rate << " (--fit-max-rate), three or more points";
+  s.notes.push_back(t.str());
+  s.notes.push_back("the paper (Ness & Fielding): Sigma_xy ~ shear_rate^2 (n = 2) for phi <= 0.593, rate independent "
+                    "(n = 0) for phi >= 0.605");
+  return {s};
+}
+
 std::vector<Section> banding_sections(campaign::Store& store, const AnalysisOptions& o) {
   Section s;
   s.name = "banding";
@@ -275,8 +300,9 @@ std::vector<Section> run_analyses(campaign::Store& store, const AnalysisOptions&
       else if (w == "bistability") got = bistability_sections(store, o);
       else if (w == "reconstruction") got = reconstruction_sections(store, o);
       else if (w == "slopes") got = slope_sections(store, o);
+      else if (w == "flow") got = flow_sections(store, o);
       else if (w == "banding") got = banding_sections(store, o);
-      else throw InputError("unknown analysis '" + w + "'; allowed: protocol, bistability, reconstruction, slopes, banding");
+      else throw InputError("unknown analysis '" + w + "'; allowed: protocol, bistability, reconstruction, slopes, flow, banding");
     } catch (const InputError& e) {
       if (alone) throw;
       Section s;

@@ -35,11 +35,12 @@ struct Section {
 };
 
 struct AnalysisOptions {
-  std::vector<std::string> what = {"protocol", "bistability", "reconstruction", "slopes", "banding"};
+  std::vector<std::string> what = {"protocol", "bistability", "reconstruction", "slopes", "flow", "banding"};
   Selection selection;
   std::vector<double> phi_targets;  // empty: default_phi_targets
   BistabilityOptions bistability;
   std::string job;                  // banding: only this job (prefix)
+  double fit_max_rate = 4e-4;       // flow: the power-law fit over the fixed-volume rates <= this
 };
 
 // The sections of the requested analyses. An analysis whose data the store lacks (no

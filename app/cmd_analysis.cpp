@@ -15,6 +15,7 @@ using namespace grains::analysis;
 
 struct AnalyseArgs {
   std::string db, campaign, what = "all", format = "table", criterion = "bic", quantity = "sigma_xy", job, section;
+  double fit_max_rate = 4e-4;
   std::vector<double> phi;
   std::vector<std::string> protocols = {"fixed_volume"};
   int bootstrap = 200;
@@ -57,6 +58,7 @@ int analyse(const AnalyseArgs& a) {
   o.phi_targets = a.phi;
   o.bistability = bistability_options(a.criterion, a.protocols, a.quantity, a.bootstrap);
   o.job = a.job;
+  o.fit_max_rate = a.fit_max_rate;
   std::vector<Section> sections = run_analyses(store, o);
   if (!a.section.empty()) {
     std::erase_if(sections, [&](const Section& s) { return s.name != a.section; });
@@ -97,8 +99,8 @@ void add_analysis_commands(CLI::App& app, Action& action) {
       "(fixed-volume curves from fixed-Sigma_yy data), slopes (sign windows and the dSigma_yy/dgdot|phi check), banding");
   an->alias("analyze");
   an->add_option("db", a->db, "SQLite store of a campaign (results/<name>.sqlite)")->required();
-  an->add_option("--what,-w", a->what, "all (default), protocol, bistability, reconstruction, slopes or banding")
-      ->check(CLI::IsMember({"all", "protocol", "bistability", "reconstruction", "slopes", "banding"}));
+  an->add_option("--what,-w", a->what, "all (default), protocol, bistability, reconstruction, slopes, flow or banding")
+      ->check(CLI::IsMember({"all", "protocol", "bistability", "reconstruction", "slopes", "flow", "banding"}));
   an->add_option("--error-rule", a->error_rule,
                  "ensemble errors: larger (default: max of the scatter across realisations and the runs' own errors) "
                  "or across (the scatter only), as grains query --ensemble --error-rule")
@@ -106,9 +108,12 @@ void add_analysis_commands(CLI::App& app, Action& action) {
   an->add_flag("--keep-unheld", a->keep_unheld,
                "keep fixed-stress jobs that missed their set point (> 1 % and > 2 standard errors) or still drift "
                "(default: left out, and listed by --what protocol)");
+  an->add_option("--fit-max-rate", a->fit_max_rate,
+                 "flow: the power-law fit of the fixed-volume flow curves uses the rates <= this (default 4e-4)")
+      ->check(CLI::PositiveNumber);
   an->add_option("--format,-f", a->format, "table, csv (one section) or json")->check(CLI::IsMember({"table", "csv", "json"}));
   an->add_option("--section", a->section,
-                 "only this table: protocol, bistability, reconstruction, direct_comparison, slopes, windows, slope_identity, banding");
+                 "only this table: protocol, bistability, reconstruction, direct_comparison, slopes, windows, slope_identity, flow_exponents, banding");
   an->add_option("--campaign", a->campaign, "only this campaign's jobs (a store may hold several)");
   an->add_option("--phi", a->phi, "reconstruction: target volume fractions (default: six across the covered range)")
       ->allow_extra_args(false)  // one value list per option, so DB may follow

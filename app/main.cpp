@@ -14,7 +14,13 @@ int main(int argc, char** argv) {
   grains::cli::add_run_command(app, action);
   grains::cli::add_campaign_commands(app, action);
   grains::cli::add_analysis_commands(app, action);
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    // --help and --version exit 0; a bad command line is bad input (README "Exit status"), not
+    // CLI11's own codes (105, 106, ...).
+    return app.exit(e) == 0 ? grains::exit_code::done : grains::exit_code::bad_input;
+  }
   try {
     return action ? action() : grains::exit_code::done;
   } catch (const grains::Interrupted& e) {

@@ -210,6 +210,25 @@ TEST(AnalysisCli, StatePointsWhoseSeriesWereNotKeptAreLeftOutAndNamed) {
   EXPECT_NE(err.find("kept no measured time series"), std::string::npos) << err;
 }
 
+TEST(AnalysisCli, FlowExponentsOfTheDirectFixedVolumeRuns) {
+  // The synthetic direct runs at phi = 0.6 follow Sigma_yy = 1e-3 (gdot/1e-3)^1.5.
+  ScratchDir dir("analysis");
+  const std::string db = synthetic_store(dir);
+  std::string out, err;
+  ASSERT_EQ(cli(dir, {"analyse", db, "--what", "flow", "--format", "json"}, &out, &err), 0) << err;
+  const nlohmann::json rows = nlohmann::json::parse(out)["flow_exponents"]["rows"];
+  int found = 0;
+  for (const auto& r : rows)
+    if (r["phi"] == 0.6 && r["quantity"] == "sigma_yy") {
+      EXPECT_EQ(r["kind"], "local");
+      EXPECT_NEAR(r["exponent"].get<double>(), 1.5, 1e-6);
+      ++found;
+    }
+  EXPECT_EQ(found, 1);
+  EXPECT_EQ(cli(dir, {"analyse", db, "--what", "flow", "--fit-max-rate", "0"}, &out, &err), 2);
+  EXPECT_NE(err.find("--fit-max-rate"), std::string::npos) << err;
+}
+
 TEST(AnalysisCli, JobsThatMissedTheirSetPointOrDriftAreLeftOutAndListed) {
   // Issue 15's rule: off by more than 1 % AND more than 2 standard errors, or drifting in a curve
   // quantity, and the job is not part of the curves (unless --keep-unheld).
