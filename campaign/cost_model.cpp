@@ -64,6 +64,14 @@ double now() {
   return duration<double>(steady_clock::now().time_since_epoch()).count();
 }
 
+// This process's CPU time: what a job costs, whatever else the machine runs (a descheduled
+// process accumulates none), so a calibration on a busy machine still predicts CPU seconds.
+double cpu_now() {
+  timespec t{};
+  ::clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
 // The start-up strain of a fixed-normal-stress job with the relative controller: it typically
 // settles within 0.1-0.3 strain (its cap is startup_max_strain).
 constexpr double kTypicalStartupStrain = 0.2;
@@ -223,11 +231,16 @@ CostModel calibrate(int particles, std::ostream* progress) {
     if (wet) j["lubrication"] = {{"viscosity", 1.0}};
     return load_scene(j);
   };
+  // CPU seconds (the cost), wall seconds (for the two-thread speed-up) and neighbour builds.
+  struct Timed {
+    double cpu, wall;
+    long builds;
+  };
   auto timed_steps = [](Simulation& sim, long steps) {
     const long b0 = sim.neighbors().builds();
-    const double t0 = now();
+    const double c0 = cpu_now(), t0 = now();
     for (long k = 0; k < steps; ++k) sim.step(false, false);
-    return std::pair<double, long>{now() - t0, sim.neighbors().builds() - b0};
+    return Timed{cpu_now() - c0, now() - t0, sim.neighbors().builds() - b0};
   };
   const double n = particles;
   double prepare_sum = 0, build_sum = 0, sample_sum = 0, dry58 = 0;
@@ -235,20 +248,22 @@ CostModel calibrate(int particles, std::ostream* progress) {
   for (double phi : {0.50, 0.56, 0.60, 0.64}) {
     const Scene s = scene_at(phi, false);
     Simulation sim(s);
-    const double t0 = now();
+    const double t0 = cpu_now();
     sim.prepare();
-    prepare_sum += (now() - t0) / (n * (s.particles.grow_steps + s.particles.relax_steps));
+    prepare_sum += (cpu_now() - t0) / (n * (s.particles.grow_steps + s.particles.relax_steps));
     // Shear well into the flowing state first: a fresh packing costs less per step than a sheared one.
     const long warm = std::lround(0.3 / (rate * s.run.dt));
     timed_steps(sim, warm);
     const long steps = std::lround(0.4 / (rate * s.run.dt));
-    const auto [seconds, builds] = timed_steps(sim, steps);
-    const double tb0 = now();
+    const Timed one = timed_steps(sim, steps);
+    const double seconds = one.cpu;
+    const long builds = one.builds;
+    const double tb0 = cpu_now();
     for (int k = 0; k < 3; ++k) sim.neighbors().build(sim.particles(), sim.box(), 1);
-    const double build = (now() - tb0) / 3.0;
-    const double ts0 = now();
+    const double build = (cpu_now() - tb0) / 3.0;
+    const double ts0 = cpu_now();
     for (int k = 0; k < 10; ++k) (void)sim.sample();
-    const double sample = (now() - ts0) / 10.0;
+    const double sample = (cpu_now() - ts0) / 10.0;
     const double step_ns = 1e9 * std::max(0.0, seconds - builds * build) / (steps * n);
     m.step_ns.emplace_back(phi, step_ns);
     m.builds_per_strain.emplace_back(phi, builds / (steps * rate * s.run.dt));
@@ -258,9 +273,7 @@ CostModel calibrate(int particles, std::ostream* progress) {
     if (phi == 0.56 || phi == 0.60) dry58 += 0.5 * step_ns;
     if (phi == 0.60 && ::sysconf(_SC_NPROCESSORS_ONLN) >= 2) {
       sim.set_threads(2);
-      const auto [s2, b2] = timed_steps(sim, steps);
-      (void)b2;
-      m.two_thread_speedup = seconds / s2;
+      m.two_thread_speedup = one.wall / timed_steps(sim, steps).wall;
     }
     if (progress)
       *progress << "[calibrate] phi " << phi << ": " << step_ns << " ns per particle-step, " << builds << " builds in "
@@ -275,9 +288,7 @@ CostModel calibrate(int particles, std::ostream* progress) {
     sim.prepare();
     timed_steps(sim, std::lround(0.01 / (rate * s.run.dt)));
     const long steps = std::lround(0.05 / (rate * s.run.dt));
-    const auto [seconds, builds] = timed_steps(sim, steps);
-    (void)builds;
-    m.wet_factor = 1e9 * seconds / (steps * n) / dry58;
+    m.wet_factor = 1e9 * timed_steps(sim, steps).cpu / (steps * n) / dry58;
     if (progress) *progress << "[calibrate] wet (eta = 1, phi 0.58): " << m.wet_factor << " x the dry step" << std::endl;
   }
   return m;

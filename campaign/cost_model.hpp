@@ -61,7 +61,9 @@ std::optional<JobCost> predict_cost(const CostModel& model, const nlohmann::json
 // The frictional phi(I, Sigma_yy) used for fixed-normal-stress jobs (fit to results/fig1_small).
 double estimated_phi(double sigma_yy, double inertial_number);
 
-// Measures a model on this machine: prepares and shears N-particle states at a few phi.
+// Measures a model on this machine: prepares and shears N-particle states at a few phi. The
+// costs are this process's CPU time, so a calibration on a busy machine still predicts CPU
+// seconds; only the two-thread speed-up is a ratio of wall times.
 CostModel calibrate(int particles, std::ostream* progress);
 
 // Wall time of jobs on `slots` concurrent slots, longest first onto the least loaded slot.
