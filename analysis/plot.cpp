@@ -163,16 +163,35 @@ std::vector<FixedStressCurve> require_curves(campaign::Store& store, const PlotO
   return curves;
 }
 
-// Shaded windows: pink dmu/dI|Sigma < 0, green dphi/dI|gdot > 0.
+// Shaded windows: pink dmu/dI|Sigma < 0, green dphi/dI|gdot > 0, with their significance: a
+// window with at least one interval whose slope is beyond 2 standard errors is shaded solid
+// and labelled "k/n sig."; one with none is a pale outline labelled "n.s." (not significant).
 void shade_windows(Figure& f, const SlopeAnalysis& a) {
-  int id = 1;
+  int id = 1, label = 1;
   for (const Window& w : a.windows) {
     const bool pink = (w.derivative == "dmu_dI" || w.derivative == "dmu_dJ") && w.family == "sigma_yy" && w.sign < 0;
     const bool green = (w.derivative == "dphi_dI" || w.derivative == "dphi_dJ") && w.family == "shear_rate" && w.sign > 0;
     if (!pink && !green) continue;
+    const bool significant = w.significant_intervals > 0;
+    const char* colour = pink ? "#ffb6c1" : "#98fb98";
     f.script() << "set object " << id++ << " rect from first " << num(w.x_lo) << ", graph 0 to first " << num(w.x_hi)
-               << ", graph 1 behind fc rgb '" << (pink ? "#ffb6c1" : "#98fb98") << "' fs transparent solid 0.35 noborder\n";
+               << ", graph 1 behind fc rgb '" << colour << "' fs transparent solid " << (significant ? "0.45 noborder" : "0.12 border lc rgb '" + std::string(colour) + "' dt 2")
+               << "\n";
+    std::ostringstream t;
+    if (significant)
+      t << w.significant_intervals << "/" << w.intervals << " sig.";
+    else
+      t << "n.s.";
+    f.script() << "set label " << label++ << " '" << t.str() << "' at first " << num(std::sqrt(w.x_lo * w.x_hi)) << ", graph "
+               << (pink ? "0.97" : "0.93") << " center font ',9' tc rgb '" << (pink ? "#c71585" : "#228b22") << "'\n";
   }
+}
+
+// The x range of a constitutive figure (Fig. 1b,d: the zoomed panels).
+void set_x_range(Figure& f, const PlotOptions& o) {
+  if (o.x_min > 0 || o.x_max > 0)
+    f.script() << "set xrange [" << (o.x_min > 0 ? num(o.x_min) : std::string("*")) << ":"
+               << (o.x_max > 0 ? num(o.x_max) : std::string("*")) << "]\n";
 }
 
 // mu or phi against I (dry) or J (wet: the viscous number; figures mu_J, phi_J).
@@ -188,6 +207,7 @@ void figure_constitutive(campaign::Store& store, const PlotOptions& o, bool mu, 
   f.script() << "set logscale x\nset format x '10^{%L}'\nset xlabel '" << X << "'\nset ylabel '" << (mu ? "μ" : "φ")
              << "'\n"
              << "set key " << (mu ? "left top" : "right top") << " box opaque\n";
+  set_x_range(f, o);
   shade_windows(f, slopes);
   std::ostringstream plot;
   plot << "plot ";
@@ -197,6 +217,13 @@ void figure_constitutive(campaign::Store& store, const PlotOptions& o, bool mu, 
     f.script() << "mu1 = " << num(std::tan(20.9 * d)) << "; mu2 = " << num(std::tan(32.76 * d)) << "; I0 = 0.279\n"
                << "jop(x) = mu1 + (mu2 - mu1) / (1 + I0 / x)\n";
     plot << "jop(x) with lines lw 8 lc rgb '#d0d0d0' title 'Jop et al. 2006', ";
+  }
+  if (!mu) {
+    // Boyer, Guazzelli & Pouliquen 2011: phi = phi_c / (1 + X^(1/2)), phi_c = 0.585 (their
+    // suspension; the same form against I for the dry curves, as the paper's Fig. 1c): a shape
+    // reference.
+    f.script() << "phic = 0.585\nboyer(x) = phic / (1 + sqrt(x))\n";
+    plot << "boyer(x) with lines lw 8 lc rgb '#d0d0d0' title 'Boyer et al. 2011 (φ_c = 0.585)', ";
   }
   for (std::size_t k = 0; k < curves.size(); ++k) {
     const std::string file = f.data("curve_" + std::to_string(k) + ".dat", curve_table(curves[k].points, x));
@@ -225,6 +252,7 @@ void figure_fixed_rate(campaign::Store& store, const PlotOptions& o) {
   f.script() << "set logscale x\nset format x '10^{%L}'\nset xlabel '" << X
              << "'\nset ylabel 'φ'\nset key right top box opaque\n"
              << "set title 'φ(" << X << ") at fixed γ̇_d across Σ_{yy} (purple) over the fixed-Σ_{yy} curves (faded)'\n";
+  set_x_range(f, o);
   shade_windows(f, slopes);
   std::ostringstream plot;
   plot << "plot ";

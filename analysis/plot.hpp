@@ -33,6 +33,9 @@ struct PlotOptions {
   BistabilityOptions bistability;
   std::string data_dir;           // keep the data and script here ("" : a scratch directory, removed)
   std::string title;              // optional figure title
+  // mu_I, phi_I, mu_J, phi_J, fixed_rate: the range of I (J) drawn (0: all), for the paper's
+  // zoomed panels (Fig. 1b,d); the y range follows the points inside it.
+  double x_min = 0, x_max = 0;
 };
 
 const std::vector<std::string>& plot_figures();

@@ -30,6 +30,7 @@ struct PlotArgs {
   double shear_rate = 0;
   std::vector<std::string> protocols = {"fixed_volume"};
   std::string quantity = "sigma_xy";
+  std::string x_range;
   bool keep_unheld = false;
 };
 
@@ -84,6 +85,18 @@ int plot(const PlotArgs& a) {
   o.data_dir = a.data_dir;
   o.title = a.title;
   o.bistability = bistability_options(a.criterion, a.protocols, a.quantity, 200);
+  if (!a.x_range.empty()) {
+    const auto colon = a.x_range.find(':');
+    try {
+      if (colon == std::string::npos) throw std::invalid_argument("no colon");
+      o.x_min = colon > 0 ? std::stod(a.x_range.substr(0, colon)) : 0;
+      o.x_max = colon + 1 < a.x_range.size() ? std::stod(a.x_range.substr(colon + 1)) : 0;
+    } catch (const std::exception&) {
+      throw InputError("--x-range " + a.x_range + ": allowed: LO:HI, positive numbers (either may be empty), e.g. 1e-4:1e-2");
+    }
+    if (o.x_min < 0 || o.x_max < 0 || (o.x_min > 0 && o.x_max > 0 && o.x_min >= o.x_max))
+      throw InputError("--x-range " + a.x_range + ": allowed: 0 < LO < HI (I or J), e.g. 1e-4:1e-2");
+  }
   make_plot(store, o);
   std::cout << "wrote " << a.out << "\n";
   return 0;
@@ -149,6 +162,8 @@ void add_analysis_commands(CLI::App& app, Action& action) {
       ->allow_extra_args(false)
       ->delimiter(',');
   pl->add_option("--shear-rate", p->shear_rate, "histograms, timeseries: only state points at this shear rate");
+  pl->add_option("--x-range", p->x_range,
+                 "mu_I, phi_I, mu_J, phi_J, fixed_rate: LO:HI, the range of I (J) drawn (the zoomed Fig. 1b,d)");
   pl->add_option("--quantity", p->quantity,
                  "histograms, timeseries: the time-series column drawn (default sigma_xy; sigma_yy with --protocols "
                  "fixed_normal_stress: the held stress against its set point, Fig. 1e)");

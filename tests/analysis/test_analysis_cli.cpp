@@ -382,6 +382,15 @@ TEST(AnalysisCli, FiguresAreDrawn) {
   EXPECT_FALSE(std::filesystem::exists(dir.path("h_data/hist_2.dat")));
   EXPECT_EQ(cli(dir, {"plot", db, "--figure", "histograms", "--phi", "0.3", "--out", dir.path("h.png")}, &out, &err), 2);
   EXPECT_NE(err.find("no state point matches"), std::string::npos) << err;
+  // Fig. 1b,d: a zoomed range of I; the grey references (Jop on mu, Boyer on phi); windows
+  // labelled with their significance.
+  ASSERT_EQ(cli(dir, {"plot", db, "--figure", "phi_I", "--campaign", "fns", "--x-range", "1e-4:1e-2", "--out",
+                      dir.path("z.png"), "--data-dir", dir.path("z_data")}, &out, &err), 0) << err;
+  const std::string zgp = read_text(dir.path("z_data/figure.gp"));
+  EXPECT_NE(zgp.find("set xrange [0.0001:0.01]"), std::string::npos) << zgp;
+  EXPECT_NE(zgp.find("boyer(x)"), std::string::npos) << zgp;
+  EXPECT_EQ(cli(dir, {"plot", db, "--figure", "mu_I", "--x-range", "1e-2:1e-4", "--out", dir.path("z.png")}, &out, &err), 2);
+  EXPECT_NE(err.find("--x-range"), std::string::npos) << err;
   // Fig. 1e: the held Sigma_yy of a fixed-Sigma_yy point against its set point (dashed).
   ASSERT_EQ(cli(dir, {"plot", db, "--figure", "timeseries", "--protocols", "fixed_normal_stress", "--quantity", "sigma_yy",
                       "--campaign", "fns", "--shear-rate", "1e-4", "--out", dir.path("e.png"), "--data-dir", dir.path("e_data")},
