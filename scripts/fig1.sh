@@ -105,6 +105,9 @@ sqlite3 -header -column "$DB" "
   SELECT c.campaign, count(*) AS jobs, sum(j.state = 'done') AS done,
          printf('%.2f%%', 100.0 * sum(j.state = 'done') / count(*)) AS fraction
   FROM campaign_jobs c JOIN jobs j USING (job_id) GROUP BY c.campaign" > "$OUT/progress.txt"
+[ -f results/fig1_frictionless.sqlite ] && sqlite3 -noheader -column results/fig1_frictionless.sqlite "
+  SELECT c.campaign, count(*), sum(j.state = 'done'), printf('%.2f%%', 100.0 * sum(j.state = 'done') / count(*))
+  FROM campaign_jobs c JOIN jobs j USING (job_id) GROUP BY c.campaign" >> "$OUT/progress.txt"
 $G query "$DB" --ensemble --campaign fig1 --columns sigma_yy,shear_rate,n,I,mu,phi,sigma_yy.mean > "$OUT/fig1_ensemble.txt" 2>&1 || true
 $G query "$DB" --ensemble --campaign fig1_fixed_volume --columns phi,shear_rate,n,sigma_xy,sigma_yy,mu > "$OUT/fig1_fixed_volume_ensemble.txt" 2>&1 || true
 if [ -f results/fig1_frictionless.sqlite ]; then
@@ -112,6 +115,7 @@ if [ -f results/fig1_frictionless.sqlite ]; then
   $G analyse results/fig1_frictionless.sqlite --what slopes > "$OUT/fig1_frictionless_slopes.txt" 2>&1 || true
 fi
 $G analyse "$DB" --what protocol > "$OUT/protocol.txt" 2>&1 || true
+$G analyse "$DB" --what flow > "$OUT/flow_exponents.txt" 2>&1 || true
 $G analyse "$DB" > "$OUT/analysis.txt" 2>&1 || true
 $G analyse "$DB" --format json > "$OUT/analysis.json" 2>/dev/null || true
 plot() {  # FILE ARGS...: a figure, or a line saying why there is none yet
@@ -120,12 +124,16 @@ plot() {  # FILE ARGS...: a figure, or a line saying why there is none yet
     echo "  $f: not drawn ($(head -n 1 "$OUT/figs/.err"))"
 }
 echo "[fig1] figures:"
-plot mu_I.png --campaign fig1 --figure mu_I                      # Fig. 1a,b
+plot mu_I.png --campaign fig1 --figure mu_I                      # Fig. 1a
+plot mu_I_zoom.png --campaign fig1 --figure mu_I --x-range 1e-4:1e-2   # Fig. 1b: the windows' range
 plot phi_I.png --campaign fig1 --figure phi_I                    # Fig. 1c,d
+plot phi_I_zoom.png --campaign fig1 --figure phi_I --x-range 1e-4:1e-2 # Fig. 1d
 plot fixed_rate.png --campaign fig1 --figure fixed_rate          # the lines of fixed shear rate
 plot flow_curves.png --figure flow_curves --phi 0.59,0.597,0.605 # Fig. 1g,h
 plot histograms.png --figure histograms --shear-rate 1e-5        # Fig. 1f: P(Sigma_xy) at fixed volume
 plot timeseries.png --figure timeseries --shear-rate 1e-5        # Fig. 1f: Sigma_xy(strain)
+plot sigma_yy_trace.png --figure timeseries --campaign fig1 --protocols fixed_normal_stress --quantity sigma_yy \
+  --shear-rate 1e-5                                              # Fig. 1e: Sigma_yy(strain) at its set point 1.6e-3
 # Fig. 1g,h as measured: the fixed-volume flow curves Sigma_xy(gdot_d), Sigma_yy(gdot_d) of the direct
 # runs (the reconstruction from fixed-Sigma_yy data needs two or more Sigma_yy: flow_curves above).
 csv="$OUT/figs/.fixed_volume.csv"
@@ -147,6 +155,13 @@ set ylabel "{/Symbol S}_{yy}"
 plot for [phi in "0.59 0.597 0.605"] sprintf("< awk -F, 'NR>1 && \$1==%s' $csv", phi) using 2:6:7 with yerrorlines title "{/Symbol f} = ".phi
 unset multiplot
 EOF_GP
+fi
+# The frictionless control (mu_p = 0), from its own store.
+if [ -f results/fig1_frictionless.sqlite ]; then
+  for f in mu_I phi_I; do
+    $G plot results/fig1_frictionless.sqlite --figure $f --out "$OUT/figs/frictionless_$f.png" > /dev/null 2> "$OUT/figs/.err" &&
+      echo "  $OUT/figs/frictionless_$f.png" || echo "  frictionless_$f.png: not drawn ($(head -n 1 "$OUT/figs/.err"))"
+  done
 fi
 rm -f "$OUT/figs/.err" "$csv"
 echo "[fig1] progress: $OUT/progress.txt; tables: $OUT/analysis.txt, $OUT/*_ensemble.txt"
