@@ -165,7 +165,7 @@ std::vector<FixedStressCurve> require_curves(campaign::Store& store, const PlotO
 
 // Shaded windows: pink dmu/dI|Sigma < 0, green dphi/dI|gdot > 0, with their significance: a
 // window with at least one interval whose slope is beyond 2 standard errors is shaded solid
-// and labelled "k/n sig."; one with none is a pale outline labelled "n.s." (not significant).
+// and labelled "k/n sig." at its foot; one with none is a pale outline labelled "n.s." (not significant).
 void shade_windows(Figure& f, const SlopeAnalysis& a) {
   int id = 1, label = 1;
   for (const Window& w : a.windows) {
@@ -183,7 +183,7 @@ void shade_windows(Figure& f, const SlopeAnalysis& a) {
     else
       t << "n.s.";
     f.script() << "set label " << label++ << " '" << t.str() << "' at first " << num(std::sqrt(w.x_lo * w.x_hi)) << ", graph "
-               << (pink ? "0.97" : "0.93") << " center font ',9' tc rgb '" << (pink ? "#c71585" : "#228b22") << "'\n";
+               << (pink ? "0.03" : "0.07") << " center font ',9' tc rgb '" << (pink ? "#c71585" : "#228b22") << "'\n";
   }
 }
 
