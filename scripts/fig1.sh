@@ -100,14 +100,18 @@ fi
 
 G=build/app/grains
 $G campaign status "$DB" > "$OUT/status.txt"
-# Realisations done per state point, and the fraction of the campaigns done.
-sqlite3 -header -column "$DB" "
-  SELECT c.campaign, count(*) AS jobs, sum(j.state = 'done') AS done,
-         printf('%.2f%%', 100.0 * sum(j.state = 'done') / count(*)) AS fraction
-  FROM campaign_jobs c JOIN jobs j USING (job_id) GROUP BY c.campaign" > "$OUT/progress.txt"
-[ -f results/fig1_frictionless.sqlite ] && sqlite3 -noheader -column results/fig1_frictionless.sqlite "
-  SELECT c.campaign, count(*), sum(j.state = 'done'), printf('%.2f%%', 100.0 * sum(j.state = 'done') / count(*))
-  FROM campaign_jobs c JOIN jobs j USING (job_id) GROUP BY c.campaign" >> "$OUT/progress.txt"
+# The fraction of each campaign done, the frictionless control's (its own store) in the same table.
+progress_of() {  # SCHEMA: one row per campaign of that attached store
+  echo "SELECT c.campaign, count(*) AS jobs, sum(j.state = 'done') AS done,
+               printf('%.2f%%', 100.0 * sum(j.state = 'done') / count(*)) AS fraction
+        FROM $1.campaign_jobs c JOIN $1.jobs j USING (job_id) GROUP BY c.campaign"
+}
+if [ -f results/fig1_frictionless.sqlite ]; then
+  sqlite3 -header -column "$DB" "ATTACH 'results/fig1_frictionless.sqlite' AS f;
+    $(progress_of main) UNION ALL $(progress_of f)" > "$OUT/progress.txt"
+else
+  sqlite3 -header -column "$DB" "$(progress_of main)" > "$OUT/progress.txt"
+fi
 $G query "$DB" --ensemble --campaign fig1 --columns sigma_yy,shear_rate,n,I,mu,phi,sigma_yy.mean > "$OUT/fig1_ensemble.txt" 2>&1 || true
 $G query "$DB" --ensemble --campaign fig1_fixed_volume --columns phi,shear_rate,n,sigma_xy,sigma_yy,mu > "$OUT/fig1_fixed_volume_ensemble.txt" 2>&1 || true
 if [ -f results/fig1_frictionless.sqlite ]; then
