@@ -206,7 +206,9 @@ void figure_constitutive(campaign::Store& store, const PlotOptions& o, bool mu, 
   Figure f(o);
   f.script() << "set logscale x\nset format x '10^{%L}'\nset xlabel '" << X << "'\nset ylabel '" << (mu ? "μ" : "φ")
              << "'\n"
-             << "set key " << (mu ? "left top" : "right top") << " box opaque\n";
+             // mu rises with I (the top left is free); phi falls with I and its curves fill the top
+             // right, so its key goes to the bottom left, above the windows' labels at the foot.
+             << "set key " << (mu ? "left top" : "at graph 0.02, graph 0.08 left bottom") << " box opaque\n";
   set_x_range(f, o);
   shade_windows(f, slopes);
   std::ostringstream plot;
