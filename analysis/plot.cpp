@@ -252,7 +252,10 @@ void figure_fixed_rate(campaign::Store& store, const PlotOptions& o) {
   const SlopeAnalysis slopes = analyse_slopes(curves, fixed_rate_lines(points), x);
   Figure f(o);
   f.script() << "set logscale x\nset format x '10^{%L}'\nset xlabel '" << X
-             << "'\nset ylabel 'φ'\nset key right top box opaque\n"
+             << "'\nset ylabel 'φ'\n"
+             // phi falls with the rate number: the bottom left is free (columns as long as the
+             // list of curves), above the windows' labels at the foot.
+             << "set key at graph 0.02, graph 0.08 left bottom maxrows " << std::max<std::size_t>(curves.size(), 1) << " box opaque\n"
              << "set title 'φ(" << X << ") at fixed γ̇_d across Σ_{yy} (purple) over the fixed-Σ_{yy} curves (faded)'\n";
   set_x_range(f, o);
   shade_windows(f, slopes);
