@@ -9,6 +9,10 @@
 #            one process with N jobs at a time (default 1); --with-frictionless also runs the
 #            mu_p = 0 control (campaigns/fig1_frictionless.json) as a third process
 #        scripts/fig1.sh --no-run              only analyse and draw from the committed store
+#        scripts/fig1.sh --snapshot            while a run goes on (another fig1.sh): pack a copy of
+#            each store as it is now, its running jobs released to pending in the copy, with their
+#            latest periodic checkpoints (at most 5 minutes old), so that a commit of it survives a
+#            session that ends abruptly; the live store and the run are not touched
 #
 # Resumable across machines, which a campaign of ~1600 CPU-hours needs:
 # - the store is committed xz-compressed (results/fig1.sqlite.xz), and so are the checkpoints of
@@ -24,16 +28,18 @@ cd "$(dirname "$0")/.."
 FIG1_ENGINE=85c4de8ddc5fe1be426a3c6d5f7ae677ec57ef19
 
 run=1
+snapshot=0
 hours=""
 jobs=1   # concurrent jobs per campaign: the campaigns run side by side
 campaigns="fig1 fig1_fixed_volume"
 while [ $# -gt 0 ]; do
   case "$1" in
     --no-run) run=0 ;;
+    --snapshot) run=0; snapshot=1 ;;
     --hours) hours=$2; shift ;;
     -j) jobs=$2; shift ;;
     --with-frictionless) campaigns="$campaigns fig1_frictionless" ;;
-    *) echo "usage: scripts/fig1.sh [--hours H] [-j N] [--with-frictionless] | --no-run" >&2; exit 2 ;;
+    *) echo "usage: scripts/fig1.sh [--hours H] [-j N] [--with-frictionless] | --no-run | --snapshot" >&2; exit 2 ;;
   esac
   shift
 done
@@ -54,25 +60,58 @@ unpack_store() {
     [ -e "$jobs/$d/checkpoint.bin" ] || tar -xJf "$tar" -C "$jobs" "$d"
   done
 }
-pack_store() {
-  local db=results/$1.sqlite jobs=results/$1.jobs tar=$OUT/$1.inflight.tar.xz
+pack_store() {  # NAME [snapshot]
+  local db=results/$1.sqlite jobs=results/$1.jobs tar=$OUT/$1.inflight.tar.xz src
   [ -f "$db" ] || return 0
+  if [ "${2:-}" = snapshot ]; then
+    # A consistent copy (SQLite's online backup) while the campaigns write; in it, the jobs held
+    # by the live run are released as the clean stop would release them, their runs closed as
+    # interrupted: the next session resumes them from their periodic checkpoints.
+    src=$(mktemp -d)/$1.sqlite
+    sqlite3 "$db" ".backup '$src'"
+    sqlite3 "$src" "BEGIN;
+      UPDATE job_runs SET outcome = 'interrupted', ended_at = (julianday('now') - 2440587.5) * 86400.0,
+             error = 'snapshot taken while running: resumes from its last periodic checkpoint'
+        WHERE outcome = 'running';
+      UPDATE jobs SET state = 'pending', owner_host = NULL, owner_pid = NULL, owner_start = NULL, child_pid = NULL
+        WHERE state = 'running';
+      COMMIT;"
+  else
+    src=$db
+  fi
   # Keep the time series only where a figure reads them (Fig. 1e: the Sigma_yy traces at
   # 1.6e-3; Fig. 1f: the fixed-volume scan at 1e-5); results and summaries stay for every job.
-  sqlite3 "$db" "DELETE FROM timeseries WHERE job_id IN (SELECT j.job_id FROM jobs j JOIN state_points sp USING (state_point_id)
+  sqlite3 "$src" "DELETE FROM timeseries WHERE job_id IN (SELECT j.job_id FROM jobs j JOIN state_points sp USING (state_point_id)
     WHERE NOT ((json_extract(sp.scene, '$.protocol.type') = 'fixed_normal_stress' AND json_extract(sp.scene, '$.protocol.sigma_yy') = 0.0016)
             OR (json_extract(sp.scene, '$.protocol.type') = 'fixed_volume' AND json_extract(sp.scene, '$.protocol.shear_rate') = 1e-05)))"
-  sqlite3 "$db" "PRAGMA wal_checkpoint(TRUNCATE); VACUUM;"
-  xz -9 -kfc "$db" > "$db.xz"
-  local inflight=()
-  for id in $(sqlite3 "$db" "SELECT job_id FROM jobs WHERE state IN ('pending', 'failed')"); do
-    [ -f "$jobs/$id/checkpoint.bin" ] && [ -f "$jobs/$id/scene.json" ] && inflight+=("$id/scene.json" "$id/checkpoint.bin")
+  sqlite3 "$src" "PRAGMA wal_checkpoint(TRUNCATE); VACUUM;" > /dev/null
+  xz -9 -kfc "$src" > "$db.xz"
+  # Each interrupted job: its checkpoint and every file the run resumes appending to (the time
+  # series, which the checkpoint indexes by length; profiles, snapshots), copied checkpoint first:
+  # the files only grow while a run goes on, so each is at least as long as the checkpoint says.
+  local stage ids=()
+  stage=$(mktemp -d)
+  for id in $(sqlite3 "$src" "SELECT job_id FROM jobs WHERE state IN ('pending', 'failed')"); do
+    [ -f "$jobs/$id/checkpoint.bin" ] && [ -f "$jobs/$id/scene.json" ] || continue
+    mkdir "$stage/$id"
+    cp "$jobs/$id/checkpoint.bin" "$stage/$id/"
+    for f in "$jobs/$id"/*; do
+      case "${f##*/}" in checkpoint.bin | lock | stdout.log | stderr.log | progress.json | *.tmp) ;; *) cp -r "$f" "$stage/$id/" ;; esac
+    done
+    ids+=("$id")
   done
-  if [ ${#inflight[@]} -gt 0 ]; then tar -cJf "$tar" -C "$jobs" "${inflight[@]}"; else rm -f "$tar"; fi
-  echo "[fig1] packed $db.xz ($(du -h "$db.xz" | cut -f1)) and $(( ${#inflight[@]} / 2 )) interrupted jobs' checkpoints"
+  if [ ${#ids[@]} -gt 0 ]; then tar -cJf "$tar" -C "$stage" "${ids[@]}"; else rm -f "$tar"; fi
+  rm -rf "$stage"
+  [ "$src" = "$db" ] || rm -rf "$(dirname "$src")"
+  echo "[fig1] packed $db.xz ($(du -h "$db.xz" | cut -f1)) and ${#ids[@]} interrupted jobs' checkpoints${2:+ (a snapshot of the live run)}"
 }
 [ -f "$OUT/inflight.tar.xz" ] && mv "$OUT/inflight.tar.xz" "$OUT/fig1.inflight.tar.xz"  # its first name
 for st in $STORES; do unpack_store "$st"; done
+if [ "$snapshot" = 1 ]; then
+  for st in $STORES; do pack_store "$st" snapshot; done
+  sqlite3 -header -column "$DB" "SELECT state, count(*) AS jobs FROM jobs GROUP BY state"
+  exit 0
+fi
 
 if [ "$run" = 1 ]; then
   # The pinned engine.
