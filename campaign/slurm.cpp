@@ -170,7 +170,10 @@ std::map<std::pair<long, int>, std::string> slurm_queue() {
 std::optional<std::map<std::pair<long, int>, std::string>> slurm_accounting(const std::vector<long>& ids) {
   if (ids.empty()) return std::map<std::pair<long, int>, std::string>{};
   std::string list;
-  for (long id : ids) list += (list.empty() ? "" : ",") + std::to_string(id);
+  for (long id : ids) {
+    if (!list.empty()) list += ',';
+    list += std::to_string(id);
+  }
   CommandResult r;
   try {
     r = run_command({"sacct", "--noheader", "--parsable2", "--allocations", "--jobs=" + list, "--format=JobID,State"});

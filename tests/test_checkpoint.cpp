@@ -108,6 +108,46 @@ TEST(Checkpoint, InterruptedRunResumesToTheSameSummary) {
   EXPECT_FALSE(std::filesystem::exists(Runner::checkpoint_path(dir)));  // removed when done
 }
 
+TEST(Checkpoint, AResumeWithoutTheTimeSeriesItIndexesIsRefusedNamingTheFile) {
+  // A job directory copied with its checkpoint but not its time series (the rows before the
+  // checkpoint are only in the file): the resume says which file and what to do, and leaves the
+  // checkpoint for a complete copy.
+  const std::string dir = ::testing::TempDir() + "/grains_ckpt_no_series";
+  std::filesystem::remove_all(dir);
+  Scene s = normal_stress_scene(200, 1e-3, 1e-2, 0.57);
+  s.run.transient_strain = 0.1;
+  s.run.measure_strain = 0.3;
+  s.json = {{"test", "no series"}};
+  {
+    Runner r(s, RunOptions{dir, 1, false, 0, ""});
+    r.stop_after_steps(2000);
+    EXPECT_THROW(r.run(), Interrupted);
+  }
+  const std::string series = dir + "/timeseries.csv";
+  const auto bytes = std::filesystem::file_size(series);
+  ASSERT_GT(bytes, 100u);
+  auto refused = [&](const std::string& words) {
+    try {
+      Runner(s, RunOptions{dir, 1, false, 0, ""}).resume();
+      ADD_FAILURE() << "resumed";
+    } catch (const CheckpointError& e) {
+      EXPECT_NE(std::string(e.what()).find(series), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(words), std::string::npos) << e.what();
+    }
+    EXPECT_TRUE(std::filesystem::exists(Runner::checkpoint_path(dir)));
+  };
+  const std::string header = [&] {
+    std::ifstream in(series);
+    std::string line;
+    std::getline(in, line);
+    return line;
+  }();
+  std::filesystem::remove(series);
+  refused("copy a job directory whole");
+  std::ofstream(series) << header << "\n";  // shorter than the checkpoint recorded
+  refused("has " + std::to_string(header.size() + 1) + " bytes, the checkpoint recorded " + std::to_string(bytes));
+}
+
 TEST(Checkpoint, OtherVersionOtherSceneTruncatedOrCorruptedIsRefused) {
   const std::string path = ::testing::TempDir() + "/grains_refuse.bin";
   write_checkpoint(path, {"v1", "{\"a\":1}"}, std::string(1000, 'x'));

@@ -6,6 +6,7 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -24,6 +25,20 @@ std::uint64_t fnv1a(const std::string& s) {
   return h;
 }
 }  // namespace
+
+void truncate_for_resume(const std::string& path, std::uintmax_t checkpoint_bytes) {
+  std::error_code ec;
+  const std::uintmax_t size = std::filesystem::file_size(path, ec);
+  if (ec)
+    throw CheckpointError("cannot resume: " + path + " (" + ec.message() + ") holds the rows written before the checkpoint (" +
+                          std::to_string(checkpoint_bytes) + " bytes), which the checkpoint does not; copy a job " +
+                          "directory whole, or start the job again without its checkpoint");
+  if (size < checkpoint_bytes)
+    throw CheckpointError("cannot resume: " + path + " has " + std::to_string(size) + " bytes, the checkpoint recorded " +
+                          std::to_string(checkpoint_bytes) + " (the file is older than the checkpoint or was cut); " +
+                          "start the job again without its checkpoint");
+  std::filesystem::resize_file(path, checkpoint_bytes);
+}
 
 void write_file_atomically(const std::string& path, const std::string& bytes) {
   const std::string tmp = path + ".tmp";

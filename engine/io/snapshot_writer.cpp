@@ -5,6 +5,7 @@
 #include <iomanip>
 
 #include "core/error.hpp"
+#include "io/checkpoint.hpp"
 
 namespace grains {
 
@@ -21,7 +22,7 @@ SnapshotWriter::SnapshotWriter(SnapshotFormat format, std::string out_dir, long 
 void SnapshotWriter::open(bool append) {
   if (path_.empty()) return;
   if (append) {
-    std::filesystem::resize_file(path_, bytes_);
+    truncate_for_resume(path_, bytes_);
     file_ = std::make_unique<std::ofstream>(path_, std::ios::app);
   } else {
     file_ = std::make_unique<std::ofstream>(path_, std::ios::trunc);

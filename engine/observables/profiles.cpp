@@ -8,6 +8,7 @@
 
 #include "forces/observed_pair_loop.hpp"
 #include "core/error.hpp"
+#include "io/checkpoint.hpp"
 #include "stats/block_average.hpp"
 #include "stats/gaussian_mixture.hpp"
 
@@ -104,7 +105,7 @@ void ProfileRecorder::open(bool append) {
   for (Series& s : series_) {
     const std::string file = path(s);
     if (append) {
-      std::filesystem::resize_file(file, s.bytes);
+      truncate_for_resume(file, s.bytes);
       s.file = std::make_unique<std::ofstream>(file, std::ios::app);
     } else {
       s.file = std::make_unique<std::ofstream>(file, std::ios::trunc);

@@ -78,7 +78,7 @@ void Runner::open_timeseries(bool append) {
   const std::string path = opt_.out_dir + "/timeseries.csv";
   if (append) {
     // Drop rows written after the checkpoint: they will be produced again.
-    std::filesystem::resize_file(path, st_.timeseries_bytes);
+    truncate_for_resume(path, st_.timeseries_bytes);
     timeseries_ = std::make_unique<std::ofstream>(path, std::ios::app);
   } else {
     timeseries_ = std::make_unique<std::ofstream>(path, std::ios::trunc);
