@@ -10,6 +10,7 @@
 #include "app/commands.hpp"
 #include "campaign/campaign_spec.hpp"
 #include "campaign/cost_model.hpp"
+#include "campaign/process_identity.hpp"
 #include "campaign/query.hpp"
 #include "campaign/scheduler.hpp"
 #include "campaign/slurm.hpp"
@@ -29,6 +30,7 @@ struct CampaignArgs {
   std::string path, db, model, out;
   int cores = 0, particles = 2000;
   int jobs = 0, threads = 0, max_attempts = 0;
+  std::vector<std::string> hosts_gone;
   bool quiet = false;
   std::string format = "table";
   bool ids_only = false;
@@ -70,6 +72,14 @@ int campaign_run(const CampaignArgs& a) {
   SchedulerOptions options = scheduler_options(spec, ov, available_cores());
   options.progress = !a.quiet;
   options.progress_every_seconds = ::isatty(2) ? 5 : 15;  // fewer lines in a log file
+  for (const std::string& h : a.hosts_gone) {
+    if (h == host_name())
+      throw InputError("--host-gone " + h + " is this host, whose campaign processes are checked directly (a dead one's "
+                       "jobs are taken over without it)");
+    if (h.rfind("slurm:", 0) == 0)
+      throw InputError("--host-gone " + h + " names a SLURM task: grains campaign collect ingests what SLURM tasks left");
+  }
+  options.hosts_gone = a.hosts_gone;
   const std::string db = a.db.empty() ? spec.database_path() : a.db;
   Store store(db, Store::Access::Write);
   const RegisterReport reg = store.register_campaign(spec);
@@ -347,6 +357,10 @@ void add_campaign_commands(CLI::App& app, Action& action) {
   run->add_option("--threads,-t", args->threads, "threads per job (default: campaign resources, else 1)")->check(CLI::Range(1, 1024));
   run->add_option("--max-attempts", args->max_attempts, "a job that failed this many times is not started again (default 3)")
       ->check(CLI::Range(1, 100));
+  run->add_option("--host-gone", args->hosts_gone,
+                  "host whose campaign processes are gone (it crashed or was switched off): take over the jobs they hold "
+                  "(repeat for several; campaign status names the hosts)")
+      ->allow_extra_args(false);
   run->add_flag("--quiet,-q", args->quiet, "no progress lines");
   run->callback([&action, args] { action = [args] { return campaign_run(*args); }; });
 

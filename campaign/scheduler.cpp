@@ -17,6 +17,7 @@
 
 #include "campaign/job_directory.hpp"
 #include "campaign/job_identity.hpp"
+#include "campaign/slurm.hpp"
 #include "core/duration_text.hpp"
 #include "core/error.hpp"
 #include "io/checkpoint.hpp"
@@ -221,7 +222,9 @@ Scheduler::Recovery Scheduler::recover_stale() {
   Recovery rec;
   for (const HeldJob& h : store_.held_jobs()) {
     if (h.owner.host == owner_.host && h.owner.pid == owner_.pid && h.owner.start == owner_.start) continue;
-    if (liveness(h.owner) != Liveness::Gone) {
+    const bool host_gone = h.owner.host != owner_.host && !is_slurm_owner(h.owner) &&
+                           std::find(opt_.hosts_gone.begin(), opt_.hosts_gone.end(), h.owner.host) != opt_.hosts_gone.end();
+    if (!host_gone && liveness(h.owner) != Liveness::Gone) {
       if (unfinished_.count(h.id)) ++rec.elsewhere;
       continue;
     }

@@ -40,6 +40,10 @@ struct SchedulerOptions {
   bool progress = true;          // progress lines on the log stream
   double progress_every_seconds = 5;
   std::ostream* log = nullptr;   // default std::cerr
+  // Hosts whose campaign processes are known to be gone (the machine crashed or was switched
+  // off): their jobs are taken over like those of a dead process on this host. A process on
+  // another host cannot be checked, so without this its jobs stay held.
+  std::vector<std::string> hosts_gone;
 };
 
 // The spec's resources with the overrides; InputError naming the field when jobs x threads

@@ -105,7 +105,8 @@ std::string status_report(Store& store, const std::optional<CampaignSpec>& spec,
       << " on " << h.owner.host
       << (lv == Liveness::Alive  ? " (running)"
           : lv == Liveness::Gone ? " (gone: the next campaign run recovers it)"
-                                 : "") << "\n";
+                                 : " (another host: if that machine is gone, campaign run --host-gone " + h.owner.host +
+                                       " takes it over)") << "\n";
   }
 
   for (std::size_t k = 0; k < scopes.size(); ++k) {

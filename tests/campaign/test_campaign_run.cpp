@@ -1,7 +1,7 @@
 // `grains campaign run|status|expand` and `grains query` as a user runs them: running again
 // is the resume (nothing new runs), extending an axis runs only the new jobs, failures are
 // retried up to the limit with their error kept, and jobs left running by a process that no
-// longer exists are recovered.
+// longer exists are recovered, and those of a host named gone.
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -131,6 +131,46 @@ TEST(CampaignRun, RecoversJobsLeftRunningByAProcessThatNoLongerExists) {
   Database d(db, Database::Mode::ReadOnly);
   EXPECT_EQ(rows(d, "SELECT run, outcome FROM job_runs WHERE job_id = '" + stale_id + "' ORDER BY run"),
             (std::vector<std::vector<std::string>>{{"1", "abandoned"}, {"2", "done"}}));
+}
+
+TEST(CampaignRun, JobsHeldByAnotherHostStayHeldUntilThatHostIsNamedGone) {
+  // A store shared between machines (or carried from one to the next): a campaign process on
+  // another host cannot be checked, so its jobs stay held until the user says that host is gone.
+  ScratchDir dir("run");
+  const nlohmann::json doc = tiny_campaign("lost", 1);
+  const std::string c = write_json(dir.path("c.json"), doc);
+  const std::string db = dir.path("lost.sqlite");
+  std::string held_id;
+  {
+    const CampaignSpec spec = parse_campaign(doc);
+    const std::vector<Job> jobs = expand(spec);
+    Store store(db, Store::Access::Write);
+    store.register_campaign(spec, jobs);
+    held_id = jobs[1].id;
+    ASSERT_TRUE(store.claim(held_id, ProcessIdentity{"lost-machine", 4242, "boot:1"}, 3, false));
+  }
+  std::string out, err;
+  ASSERT_EQ(run_grains({"campaign", "status", c, "--db", db}, dir.path("0"), &out, &err), 0);
+  EXPECT_NE(out.find("campaign process 4242 on lost-machine (another host: if that machine is gone, campaign run "
+                     "--host-gone lost-machine takes it over)"),
+            std::string::npos)
+      << out;
+  run_grains({"campaign", "run", c, "--db", db, "-q"}, dir.path("1"), &out, &err);
+  EXPECT_NE(out.find("3/4 jobs done"), std::string::npos) << out << err;
+  EXPECT_EQ(count(db, "SELECT count(*) FROM jobs WHERE state = 'running' AND owner_host = 'lost-machine'"), 1);
+  // This host's processes and SLURM tasks are not for --host-gone.
+  ASSERT_EQ(run_grains({"campaign", "run", c, "--db", db, "--host-gone", host_name()}, dir.path("2"), &out, &err), 2);
+  EXPECT_NE(err.find("is this host"), std::string::npos) << err;
+  ASSERT_EQ(run_grains({"campaign", "run", c, "--db", db, "--host-gone", "slurm:12_3"}, dir.path("3"), &out, &err), 2);
+  EXPECT_NE(err.find("grains campaign collect"), std::string::npos) << err;
+  ASSERT_EQ(run_grains({"campaign", "run", c, "--db", db, "-q", "--host-gone", "other-machine"}, dir.path("4"), &out, &err), 0);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM jobs WHERE state = 'running'"), 1) << "only the host named is gone";
+  ASSERT_EQ(run_grains({"campaign", "run", c, "--db", db, "-q", "--host-gone", "lost-machine"}, dir.path("5"), &out, &err), 0)
+      << out << err;
+  EXPECT_NE(out.find("4/4 jobs done"), std::string::npos) << out;
+  Database d(db, Database::Mode::ReadOnly);
+  EXPECT_EQ(rows(d, "SELECT run, outcome, host FROM job_runs WHERE job_id = '" + held_id + "' ORDER BY run"),
+            (std::vector<std::vector<std::string>>{{"1", "abandoned", "lost-machine"}, {"2", "done", host_name()}}));
 }
 
 }  // namespace
