@@ -80,10 +80,13 @@ pack_store() {  # NAME [snapshot]
     src=$db
   fi
   # Keep the time series only where a figure reads them (Fig. 1e: the Sigma_yy traces at
-  # 1.6e-3; Fig. 1f: the fixed-volume scan at 1e-5); results and summaries stay for every job.
+  # 1.6e-3; Fig. 1f: the fixed-volume scan at 1e-5; none of the frictionless control's);
+  # results and summaries stay for every job.
+  local keep="(json_extract(sp.scene, '$.protocol.type') = 'fixed_normal_stress' AND json_extract(sp.scene, '$.protocol.sigma_yy') = 0.0016)
+            OR (json_extract(sp.scene, '$.protocol.type') = 'fixed_volume' AND json_extract(sp.scene, '$.protocol.shear_rate') = 1e-05)"
+  [ "$1" = fig1 ] || keep=0
   sqlite3 "$src" "DELETE FROM timeseries WHERE job_id IN (SELECT j.job_id FROM jobs j JOIN state_points sp USING (state_point_id)
-    WHERE NOT ((json_extract(sp.scene, '$.protocol.type') = 'fixed_normal_stress' AND json_extract(sp.scene, '$.protocol.sigma_yy') = 0.0016)
-            OR (json_extract(sp.scene, '$.protocol.type') = 'fixed_volume' AND json_extract(sp.scene, '$.protocol.shear_rate') = 1e-05)))"
+    WHERE NOT ($keep))"
   sqlite3 "$src" "PRAGMA wal_checkpoint(TRUNCATE); VACUUM;" > /dev/null
   xz -9 -kfc "$src" > "$db.xz"
   # Each interrupted job: its checkpoint and every file the run resumes appending to (the time
