@@ -7,8 +7,7 @@ ProtocolParameters protocol_parameters(const ProtocolSpec& spec) {
   p.type = spec.name();
   p.shear_rate = spec.shear_rate();
   p.phi = spec.packing_phi();
-  p.held = spec.held_stress();
-  p.set_point = spec.held_set_point();
+  p.spec = spec;
   if (const auto* f = spec.get_if<FixedNormalStressSpec>()) p.sigma_yy = f->sigma_yy;
   if (const auto* f = spec.get_if<FixedShearStressSpec>()) p.sigma_xy = f->sigma_xy;
   return p;

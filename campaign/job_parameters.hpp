@@ -4,6 +4,7 @@
 // It parses with the engine's ProtocolSpec (scene/protocol_spec.hpp), so each protocol's field
 // names are known in one place; this is the flat view the analyses tabulate, 0 where the protocol
 // has none.
+#include <optional>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -18,11 +19,10 @@ struct ProtocolParameters {
   double phi = 0;         // fixed_volume, fixed_shear_stress: imposed; fixed_normal_stress: start_phi
   double sigma_yy = 0;    // fixed_normal_stress: its set point
   double sigma_xy = 0;    // fixed_shear_stress: its set point
+  std::optional<ProtocolSpec> spec;  // what the fields are read from; empty: no known protocol
   // The stress the protocol holds ("sigma_yy", "sigma_xy"), "" for fixed volume; its set point.
-  std::string held_stress() const { return held; }
-  double held_set_point() const { return set_point; }
-  std::string held;     // ProtocolSpec::held_stress()
-  double set_point = 0;  // ProtocolSpec::held_set_point()
+  std::string held_stress() const { return spec ? spec->held_stress() : ""; }
+  double held_set_point() const { return spec ? spec->held_set_point() : 0.0; }
 };
 
 ProtocolParameters protocol_parameters(const ProtocolSpec& spec);
