@@ -5,6 +5,8 @@ add_library(grains_campaign
   campaign_spec.cpp
   sqlite_db.cpp
   store.cpp
+  store_claims.cpp
+  store_results.cpp
   store_schema.cpp
   job_outputs.cpp
   process_identity.cpp
