@@ -65,18 +65,27 @@ bool Store::finish_failed(const ClaimedJob& job, const ProcessIdentity& owner, i
   return true;
 }
 
-bool Store::finish_interrupted(const ClaimedJob& job, const ProcessIdentity& owner, std::optional<int> exit_code,
-                               const std::string& note) {
+namespace {
+// Back to pending without counting an attempt, the run closed with `outcome`; only while `owner`
+// still holds the job.
+bool back_to_pending(Database& db, const ClaimedJob& job, const ProcessIdentity& owner, const std::string& outcome,
+                     std::optional<int> exit_code, const std::string& note) {
   const double now = unix_time();
-  Transaction tx(db_);
-  Statement upd = db_.prepare(
+  Transaction tx(db);
+  Statement upd = db.prepare(
       "UPDATE jobs SET state = 'pending', owner_host = NULL, owner_pid = NULL, owner_start = NULL, child_pid = NULL" +
       std::string(kHeldBy));
   upd.bind(1, job.id).bind(2, owner.host).bind(3, owner.pid).bind(4, owner.start).run();
-  if (db_.changes() != 1) return false;
-  end_run(db_, job, "interrupted", exit_code, note, now);
+  if (db.changes() != 1) return false;
+  end_run(db, job, outcome, exit_code, note, now);
   tx.commit();
   return true;
+}
+}  // namespace
+
+bool Store::finish_interrupted(const ClaimedJob& job, const ProcessIdentity& owner, std::optional<int> exit_code,
+                               const std::string& note) {
+  return back_to_pending(db_, job, owner, "interrupted", exit_code, note);
 }
 
 std::optional<ClaimedJob> Store::open_run(const std::string& id, bool* resumed) {
@@ -226,14 +235,7 @@ std::optional<ClaimedJob> Store::take_over(const HeldJob& held, const ProcessIde
 
 void Store::release(const ClaimedJob& job, const ProcessIdentity& owner, const std::string& outcome,
                     std::optional<int> exit_code) {
-  const double now = unix_time();
-  Transaction tx(db_);
-  Statement upd = db_.prepare(
-      "UPDATE jobs SET state = 'pending', owner_host = NULL, owner_pid = NULL, owner_start = NULL, child_pid = NULL" +
-      std::string(kHeldBy));
-  upd.bind(1, job.id).bind(2, owner.host).bind(3, owner.pid).bind(4, owner.start).run();
-  if (db_.changes() == 1) end_run(db_, job, outcome, exit_code, "", now);
-  tx.commit();
+  back_to_pending(db_, job, owner, outcome, exit_code, "");
 }
 
 }  // namespace grains::campaign
