@@ -16,8 +16,10 @@
 #
 # Resumable across machines, which a campaign of ~1600 CPU-hours needs:
 # - the store is committed xz-compressed (results/fig1.sqlite.xz), and so are the checkpoints of
-#   the jobs a stop interrupted (results/fig1/fig1.inflight.tar.xz: their scene.json and
-#   checkpoint.bin); the frictionless control has its own store (results/fig1_frictionless.*);
+#   the jobs a stop interrupted (results/fig1/fig1.inflight.tar.xz: their scene.json,
+#   checkpoint.bin and the time series the checkpoint indexes; also the directory of a job that
+#   finished after the store was copied, which the next run ingests); the frictionless control
+#   has its own store (results/fig1_frictionless.*);
 #   both are unpacked when missing, and a stop by --hours (SIGINT) lets every running job checkpoint;
 # - the engine is the pinned commit FIG1_ENGINE, built in build-fig1/ from a git worktree, because
 #   a checkpoint written by another code version is refused and the store should hold one code
@@ -44,7 +46,11 @@ while [ $# -gt 0 ]; do
   shift
 done
 
-scripts/setup.sh build > /dev/null   # the Debian packages, and the current grains for analysis and plots
+if [ "$snapshot" = 1 ]; then  # only packs: nothing to build beside the running campaigns
+  for t in sqlite3 xz tar; do command -v $t > /dev/null || { echo "scripts/fig1.sh --snapshot needs $t" >&2; exit 1; }; done
+else
+  scripts/setup.sh build > /dev/null   # the Debian packages, and the current grains for analysis and plots
+fi
 DB=results/fig1.sqlite
 OUT=results/fig1
 mkdir -p "$OUT/figs"
@@ -60,15 +66,24 @@ unpack_store() {
     [ -e "$jobs/$d/checkpoint.bin" ] || tar -xJf "$tar" -C "$jobs" "$d"
   done
 }
+TMPDIRS=()
+trap 'rm -rf "${TMPDIRS[@]}"' EXIT
+lock_packs() {  # one packer at a time (a snapshot beside a run's own final pack)
+  exec 9> results/.fig1-pack.lock
+  flock 9
+}
 pack_store() {  # NAME [snapshot]
-  local db=results/$1.sqlite jobs=results/$1.jobs tar=$OUT/$1.inflight.tar.xz src
+  local db=results/$1.sqlite jobs=results/$1.jobs tar=$OUT/$1.inflight.tar.xz src tmp
   [ -f "$db" ] || return 0
+  tmp=$(mktemp -d)
+  TMPDIRS+=("$tmp")
   if [ "${2:-}" = snapshot ]; then
-    # A consistent copy (SQLite's online backup) while the campaigns write; in it, the jobs held
-    # by the live run are released as the clean stop would release them, their runs closed as
-    # interrupted: the next session resumes them from their periodic checkpoints.
-    src=$(mktemp -d)/$1.sqlite
-    sqlite3 "$db" ".backup '$src'"
+    # A consistent copy (SQLite's online backup, read-only on the live store) while the campaigns
+    # write; in it, the jobs held by the live run are released as a clean stop would release
+    # them, their runs closed as interrupted: the next session resumes them from their periodic
+    # checkpoints.
+    src=$tmp/$1.sqlite
+    sqlite3 -readonly -cmd '.timeout 10000' "$db" ".backup '$src'"
     sqlite3 "$src" "BEGIN;
       UPDATE job_runs SET outcome = 'interrupted', ended_at = (julianday('now') - 2440587.5) * 86400.0,
              error = 'snapshot taken while running: resumes from its last periodic checkpoint'
@@ -79,6 +94,24 @@ pack_store() {  # NAME [snapshot]
   else
     src=$db
   fi
+  # Each job the store has not finished, whose directory holds a checkpoint or a finished run
+  # (a run that ended after the copy: the next campaign run ingests it without running it): the
+  # checkpoint, then every file the run resumes appending to (the time series, which the
+  # checkpoint indexes by length; profiles, snapshots) or that a finished run left. Checkpoint
+  # first: those files only grow while a run goes on, so each is at least as long as the
+  # checkpoint says. Copied right after the store, so that little can finish in between.
+  local ids=()
+  mkdir "$tmp/stage"
+  for id in $(sqlite3 "$src" "SELECT job_id FROM jobs WHERE state IN ('pending', 'failed')"); do
+    [ -f "$jobs/$id/scene.json" ] && { [ -f "$jobs/$id/checkpoint.bin" ] || [ -f "$jobs/$id/summary.json" ]; } || continue
+    mkdir "$tmp/stage/$id"
+    [ -f "$jobs/$id/checkpoint.bin" ] && { cp "$jobs/$id/checkpoint.bin" "$tmp/stage/$id/" 2> /dev/null || true; }
+    for f in "$jobs/$id"/*; do
+      case "${f##*/}" in checkpoint.bin | lock | stdout.log | stderr.log | progress.json | *.tmp) ;;
+        *) cp -r "$f" "$tmp/stage/$id/" 2> /dev/null || true ;; esac  # (a file the run just removed)
+    done
+    if [ -f "$tmp/stage/$id/checkpoint.bin" ] || [ -f "$tmp/stage/$id/summary.json" ]; then ids+=("$id"); else rm -rf "$tmp/stage/$id"; fi
+  done
   # Keep the time series only where a figure reads them (Fig. 1e: the Sigma_yy traces at
   # 1.6e-3; Fig. 1f: the fixed-volume scan at 1e-5; none of the frictionless control's);
   # results and summaries stay for every job.
@@ -88,31 +121,24 @@ pack_store() {  # NAME [snapshot]
   sqlite3 "$src" "DELETE FROM timeseries WHERE job_id IN (SELECT j.job_id FROM jobs j JOIN state_points sp USING (state_point_id)
     WHERE NOT ($keep))"
   sqlite3 "$src" "PRAGMA wal_checkpoint(TRUNCATE); VACUUM;" > /dev/null
-  xz -9 -kfc "$src" > "$db.xz"
-  # Each interrupted job: its checkpoint and every file the run resumes appending to (the time
-  # series, which the checkpoint indexes by length; profiles, snapshots), copied checkpoint first:
-  # the files only grow while a run goes on, so each is at least as long as the checkpoint says.
-  local stage ids=()
-  stage=$(mktemp -d)
-  for id in $(sqlite3 "$src" "SELECT job_id FROM jobs WHERE state IN ('pending', 'failed')"); do
-    [ -f "$jobs/$id/checkpoint.bin" ] && [ -f "$jobs/$id/scene.json" ] || continue
-    mkdir "$stage/$id"
-    cp "$jobs/$id/checkpoint.bin" "$stage/$id/"
-    for f in "$jobs/$id"/*; do
-      case "${f##*/}" in checkpoint.bin | lock | stdout.log | stderr.log | progress.json | *.tmp) ;; *) cp -r "$f" "$stage/$id/" ;; esac
-    done
-    ids+=("$id")
-  done
-  if [ ${#ids[@]} -gt 0 ]; then tar -cJf "$tar" -C "$stage" "${ids[@]}"; else rm -f "$tar"; fi
-  rm -rf "$stage"
-  [ "$src" = "$db" ] || rm -rf "$(dirname "$src")"
-  echo "[fig1] packed $db.xz ($(du -h "$db.xz" | cut -f1)) and ${#ids[@]} interrupted jobs' checkpoints${2:+ (a snapshot of the live run)}"
+  # Both written beside, then renamed: an abort leaves the committed pair as it was.
+  xz -9 -kfc "$src" > "$db.xz.new"
+  if [ ${#ids[@]} -gt 0 ]; then
+    tar -cJf "$tar.new" -C "$tmp/stage" "${ids[@]}"
+  elif [ -d "$jobs" ]; then
+    rm -f "$tar.new"
+  else  # the job directories were never unpacked here: keep the committed checkpoints
+    cp "$tar" "$tar.new" 2> /dev/null || rm -f "$tar.new"
+  fi
+  mv "$db.xz.new" "$db.xz"
+  if [ -f "$tar.new" ]; then mv "$tar.new" "$tar"; else rm -f "$tar"; fi
+  echo "[fig1] packed $db.xz ($(du -h "$db.xz" | cut -f1)) and ${#ids[@]} unfinished jobs' directories${2:+ (a snapshot of the live run: $(sqlite3 "$src" "SELECT group_concat(n || ' ' || state, ', ') FROM (SELECT state, count(*) AS n FROM jobs GROUP BY state)"))}"
 }
 [ -f "$OUT/inflight.tar.xz" ] && mv "$OUT/inflight.tar.xz" "$OUT/fig1.inflight.tar.xz"  # its first name
 for st in $STORES; do unpack_store "$st"; done
 if [ "$snapshot" = 1 ]; then
+  lock_packs
   for st in $STORES; do pack_store "$st" snapshot; done
-  sqlite3 -header -column "$DB" "SELECT state, count(*) AS jobs FROM jobs GROUP BY state"
   exit 0
 fi
 
@@ -137,6 +163,7 @@ if [ "$run" = 1 ]; then
   for p in "${pids[@]}"; do wait "$p" || true; done
   trap - INT TERM
   for c in $campaigns; do tail -n 3 "$OUT/run_$c.log"; done
+  lock_packs
   for st in $STORES; do pack_store "$st"; done
 fi
 

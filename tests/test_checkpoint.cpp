@@ -111,7 +111,7 @@ TEST(Checkpoint, InterruptedRunResumesToTheSameSummary) {
 TEST(Checkpoint, AResumeWithoutTheTimeSeriesItIndexesIsRefusedNamingTheFile) {
   // A job directory copied with its checkpoint but not its time series (the rows before the
   // checkpoint are only in the file): the resume says which file and what to do, and leaves the
-  // checkpoint for a complete copy.
+  // checkpoint for a complete copy (a campaign run then removes it and starts the job again).
   const std::string dir = ::testing::TempDir() + "/grains_ckpt_no_series";
   std::filesystem::remove_all(dir);
   Scene s = normal_stress_scene(200, 1e-3, 1e-2, 0.57);
@@ -125,7 +125,6 @@ TEST(Checkpoint, AResumeWithoutTheTimeSeriesItIndexesIsRefusedNamingTheFile) {
   }
   const std::string series = dir + "/timeseries.csv";
   const auto bytes = std::filesystem::file_size(series);
-  ASSERT_GT(bytes, 100u);
   auto refused = [&](const std::string& words) {
     try {
       Runner(s, RunOptions{dir, 1, false, 0, ""}).resume();
@@ -142,8 +141,9 @@ TEST(Checkpoint, AResumeWithoutTheTimeSeriesItIndexesIsRefusedNamingTheFile) {
     std::getline(in, line);
     return line;
   }();
+  ASSERT_GT(bytes, header.size() + 1) << "the checkpoint indexes rows after the header";
   std::filesystem::remove(series);
-  refused("copy a job directory whole");
+  refused("complete copy of the job directory");
   std::ofstream(series) << header << "\n";  // shorter than the checkpoint recorded
   refused("has " + std::to_string(header.size() + 1) + " bytes, the checkpoint recorded " + std::to_string(bytes));
 }

@@ -31,12 +31,13 @@ void truncate_for_resume(const std::string& path, std::uintmax_t checkpoint_byte
   const std::uintmax_t size = std::filesystem::file_size(path, ec);
   if (ec)
     throw CheckpointError("cannot resume: " + path + " (" + ec.message() + ") holds the rows written before the checkpoint (" +
-                          std::to_string(checkpoint_bytes) + " bytes), which the checkpoint does not; copy a job " +
-                          "directory whole, or start the job again without its checkpoint");
+                          std::to_string(checkpoint_bytes) + " bytes), which the checkpoint does not; resume from a " +
+                          "complete copy of the job directory, or start the job again from its scene (a campaign run " +
+                          "does that by itself)");
   if (size < checkpoint_bytes)
     throw CheckpointError("cannot resume: " + path + " has " + std::to_string(size) + " bytes, the checkpoint recorded " +
                           std::to_string(checkpoint_bytes) + " (the file is older than the checkpoint or was cut); " +
-                          "start the job again without its checkpoint");
+                          "start the job again from its scene (a campaign run does that by itself)");
   std::filesystem::resize_file(path, checkpoint_bytes);
 }
 

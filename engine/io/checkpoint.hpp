@@ -22,7 +22,7 @@ std::string read_checkpoint(const std::string& path, const CheckpointHeader& exp
 
 // On resume, an output the run appends to (time series, profiles, snapshots) is cut back to the
 // length the checkpoint recorded: the rows after it will be written again. Throws
-// CheckpointError, naming the file and both lengths, when it is missing or shorter (a job
+// CheckpointError, naming the file and the lengths, when it is missing or shorter (a job
 // directory copied without it): those rows are not in the checkpoint.
 void truncate_for_resume(const std::string& path, std::uintmax_t checkpoint_bytes);
 
