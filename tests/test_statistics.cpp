@@ -82,3 +82,35 @@ TEST(Trend, StationarySeriesIsNotFlaggedDriftingSeriesIs) {
   }
   EXPECT_LE(false_alarms, 1);
 }
+
+TEST(Trend, StudentTwoSidedPValuesAreTheExactAndTabulatedOnes) {
+  EXPECT_NEAR(student_t_two_sided_p(1.0, 1), 0.5, 1e-12);                         // Cauchy: 1 - 2 atan(t) / pi
+  EXPECT_NEAR(student_t_two_sided_p(3.0, 2), 1 - 3 / std::sqrt(11.0), 1e-12);     // dof 2: 1 - t / sqrt(2 + t^2)
+  EXPECT_NEAR(student_t_two_sided_p(-3.0, 2), 1 - 3 / std::sqrt(11.0), 1e-12);
+  EXPECT_NEAR(student_t_two_sided_p(2.447, 6), 0.05, 2e-4);                      // t tables: t_0.975
+  EXPECT_NEAR(student_t_two_sided_p(3.707, 6), 0.01, 2e-5);                      // t_0.995
+  EXPECT_NEAR(student_t_two_sided_p(2.228, 10), 0.05, 2e-4);
+  EXPECT_NEAR(student_t_two_sided_p(1.959964, 1e7), 0.05, 1e-6);                 // the normal limit
+  EXPECT_NEAR(student_t_two_sided_p(3.0, 1e7), 0.0027, 1e-5);
+  EXPECT_EQ(student_t_two_sided_p(0.0, 5), 1.0);
+}
+
+TEST(Trend, AStationarySeriesIsFlaggedAtTheSameRareRateHoweverCorrelated) {
+  // 1000 samples, as a run's measured window (10 strain, every 0.01): the more correlated the
+  // series, the fewer the blocks the slope is fitted to, and the larger |t| must be. A fixed
+  // |t| > 3 flags 0.5 % of uncorrelated series and 3.4 % at an inefficiency of 40.
+  for (double rho : {0.0, 0.8, 0.95}) {
+    int flagged = 0;
+    const int trials = 3000;
+    long blocks = 0;
+    for (int s = 0; s < trials; ++s) {
+      const std::vector<double> x = ar1(1000, rho, 5000 + s);
+      const Trend t = trend_test(x, block_average(x));
+      flagged += t.drifting;
+      blocks += t.blocks;
+    }
+    EXPECT_LE(flagged, 0.006 * trials) << "rho " << rho << ": " << flagged << " of " << trials << " flagged, "
+                                       << double(blocks) / trials << " blocks on average (nominal "
+                                       << kDriftFalseAlarm << ")";
+  }
+}

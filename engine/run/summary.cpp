@@ -96,7 +96,8 @@ nlohmann::json steady_state_json(const std::vector<Sample>& measured, double sam
       series = s.get(name);
     }
     const Trend t = trend_test(series, e);
-    j["trend"] = {{"change_over_window", t.change}, {"t_statistic", t.t}, {"drifting", t.drifting}};
+    j["trend"] = {{"change_over_window", t.change}, {"t_statistic", t.t},  {"blocks", t.blocks},
+                  {"p_value", t.p_value},           {"drifting", t.drifting}};
     if (t.drifting) drifting.push_back(name);
     out[name] = j;
   }
