@@ -112,7 +112,17 @@ std::vector<ProtocolCheck> protocol_checks(Store& store, const Selection& sel) {
     if (!c.drifting.empty()) {
       if (why.tellp() > 0) why << "; ";
       why << "still drifting:";
-      for (const std::string& d : c.drifting) why << " " << d;
+      for (const std::string& d : c.drifting) {
+        why << " " << d;
+        // How sure: the drift test's p-value, or the t of the older fixed |t| > 3 rule, whose
+        // false alarms are a few per cent (docs/analysis.md).
+        const nlohmann::json* trend = summary.contains(d) && summary[d].is_object() && summary[d].contains("trend")
+                                          ? &summary[d]["trend"] : nullptr;
+        if (trend && trend->contains("p_value") && (*trend)["p_value"].is_number())
+          why << " (p = " << (*trend)["p_value"].get<double>() << ")";
+        else if (trend && trend->contains("t_statistic") && (*trend)["t_statistic"].is_number())
+          why << " (t = " << (*trend)["t_statistic"].get<double>() << ": |t| > 3, the rule of summaries before 2026-12-21)";
+      }
     }
     c.reason = why.str();
     c.held = c.reason.empty();

@@ -246,7 +246,7 @@ TEST(AnalysisCli, JobsThatMissedTheirSetPointOrDriftAreLeftOutAndListed) {
       const double sp = j.scene["protocol"]["sigma_yy"].get<double>();
       double mean = sp * 1.004, se = 0.01 * sp;  // held: 0.4 % off
       nlohmann::json drifting = nlohmann::json::array();
-      if (sp == 1e-3 && j.seed == 2) mean = sp * 1.05, se = 0.01 * sp;  // 5 % and 5 sigma: not held
+      if (sp == 1e-3 && j.seed == 2) mean = sp * 1.05, se = 0.01 * sp, drifting = {"mu"};  // 5 % and 5 sigma: not held
       if (sp == 1e-3 && j.seed == 3) mean = sp * 1.05, se = 0.04 * sp;  // 5 % but 1.25 sigma: held
       if (sp == 2e-3 && j.seed == 2) drifting = {"phi"};                 // a curve quantity drifts: not held
       if (sp == 2e-3 && j.seed == 3) drifting = {"kinetic_energy"};      // not a curve quantity: held
@@ -257,6 +257,8 @@ TEST(AnalysisCli, JobsThatMissedTheirSetPointOrDriftAreLeftOutAndListed) {
       summary["sigma_xy"] = quantity(0.3 * mean, 0.003 * mean);
       summary["mu"] = quantity(0.3, 0.003);
       summary["phi"] = quantity(0.6, 2e-4);
+      if (sp == 2e-3 && j.seed == 2) summary["phi"]["trend"] = {{"t_statistic", -4.13}, {"drifting", true}};  // the older rule's flag
+      if (sp == 1e-3 && j.seed == 2) summary["mu"]["trend"] = {{"t_statistic", 5.0}, {"p_value", 0.0012}, {"drifting", true}};
       summary["shear_rate"] = quantity(1e-3, 0.0);
       summary["inertial_number"] = quantity(1e-3 / std::sqrt(mean), 1e-5);
       ASSERT_TRUE(store.finish_done(*claimed, me, summary, Timeseries{}, "measured"));
@@ -269,8 +271,9 @@ TEST(AnalysisCli, JobsThatMissedTheirSetPointOrDriftAreLeftOutAndListed) {
   ASSERT_EQ(rows.size(), 2u) << out;
   std::set<std::string> reasons;
   for (const auto& r : rows) reasons.insert(r["reason"].get<std::string>());
-  EXPECT_EQ(*reasons.begin(), "sigma_yy = 0.00105 +- 1e-05 is +5 % off its set point 0.001 (more than 1 % and 5 standard errors)");
-  EXPECT_EQ(*reasons.rbegin(), "still drifting: phi");
+  EXPECT_EQ(*reasons.begin(), "sigma_yy = 0.00105 +- 1e-05 is +5 % off its set point 0.001 (more than 1 % and 5 standard "
+                              "errors); still drifting: mu (p = 0.0012)");
+  EXPECT_EQ(*reasons.rbegin(), "still drifting: phi (t = -4.13: |t| > 3, the rule of summaries before 2026-12-21)");
   EXPECT_NE(j["protocol"]["notes"].dump().find("4 of 6"), std::string::npos) << j["protocol"].dump();
 
   Store store(db, Store::Access::Read);
