@@ -27,7 +27,7 @@
 #   only for a fix that changes results, and say so in results/README.md.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-FIG1_ENGINE=85c4de8ddc5fe1be426a3c6d5f7ae677ec57ef19
+FIG1_ENGINE=af5419ae00e06b530bfd8d55109f12297c95c99f  # was 85c4de8 until the fourth stop (results/README.md)
 
 run=1
 snapshot=0
