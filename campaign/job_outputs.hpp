@@ -34,7 +34,8 @@ struct Timeseries {
 // Empty when the file is missing.
 Timeseries read_timeseries(const std::string& path);
 
-// The progress file ({"phase","strain","target_strain","steps","steps_per_second","eta_seconds"}), if readable.
+// The progress file ({"phase","strain","target_strain","steps","steps_per_second","eta_seconds"},
+// and "estimates": {quantity: {"mean","stderr"}} of the measured window so far), if readable.
 std::optional<nlohmann::json> read_progress(const std::string& path);
 
 // The last lines of a log (at most max_lines and about max_bytes), trimmed.

@@ -2,11 +2,14 @@
 
 #include <algorithm>
 #include <cstdlib>
+#include <iomanip>
 #include <set>
 #include <sstream>
 
+#include "campaign/job_outputs.hpp"
 #include "campaign/slurm.hpp"
 #include "campaign/text_table.hpp"
+#include "core/duration_text.hpp"
 
 namespace grains::campaign {
 
@@ -18,6 +21,25 @@ std::string indent_lines(const std::string& text, const std::string& indent) {
     if (c == '\n') out += indent;
   }
   return out;
+}
+// "  strain 6.31/11.00 (measure), 4.7e+03 steps/s, ETA 35m, mu 0.373 +- 0.002": what the run
+// wrote in its progress file, if it has written one yet.
+std::string progress_text(const std::string& path) {
+  const std::optional<nlohmann::json> p = read_progress(path);
+  if (!p || !p->is_object() || !(*p)["strain"].is_number() || !(*p)["target_strain"].is_number()) return "";
+  std::ostringstream o;
+  o.precision(3);
+  o << "\n      strain " << std::fixed << std::setprecision(2) << (*p)["strain"].get<double>() << "/"
+    << (*p)["target_strain"].get<double>() << std::defaultfloat << std::setprecision(3);
+  if ((*p)["phase"].is_string()) o << " (" << (*p)["phase"].get<std::string>() << ")";
+  if ((*p)["steps_per_second"].is_number()) o << ", " << (*p)["steps_per_second"].get<double>() << " steps/s";
+  if ((*p)["eta_seconds"].is_number() && (*p)["eta_seconds"].get<double>() >= 0)
+    o << ", ETA " << duration_text((*p)["eta_seconds"].get<double>());
+  if (p->contains("estimates") && (*p)["estimates"].is_object())
+    for (const auto& [q, e] : (*p)["estimates"].items())
+      if (e.is_object() && e["mean"].is_number() && e["stderr"].is_number())
+        o << ", " << q << " " << e["mean"].get<double>() << " +- " << e["stderr"].get<double>();
+  return o.str();
 }
 }  // namespace
 
@@ -98,7 +120,8 @@ std::string status_report(Store& store, const std::optional<CampaignSpec>& spec,
     const Liveness lv = liveness(h.owner);
     if (is_slurm_owner(h.owner)) {
       o << "  " << h.id.substr(0, 12) << "  " << (row ? point_text(*row) : "") << "  SLURM task "
-        << h.owner.host.substr(6) << " (" << slurm_state(h) << ")\n";
+        << h.owner.host.substr(6) << " (" << slurm_state(h) << ")"
+        << progress_text(store.job_dir(h.id) + "/" + job_files::progress) << "\n";
       continue;
     }
     o << "  " << h.id.substr(0, 12) << "  " << (row ? point_text(*row) : "") << "  campaign process " << h.owner.pid
@@ -106,7 +129,8 @@ std::string status_report(Store& store, const std::optional<CampaignSpec>& spec,
       << (lv == Liveness::Alive  ? " (running)"
           : lv == Liveness::Gone ? " (gone: the next campaign run recovers it)"
                                  : " (another host: if that machine is gone, campaign run --host-gone " + h.owner.host +
-                                       " takes it over)") << "\n";
+                                       " takes it over)")
+      << (lv == Liveness::Gone ? "" : progress_text(store.job_dir(h.id) + "/" + job_files::progress)) << "\n";
   }
 
   for (std::size_t k = 0; k < scopes.size(); ++k) {

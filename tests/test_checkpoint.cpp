@@ -108,6 +108,29 @@ TEST(Checkpoint, InterruptedRunResumesToTheSameSummary) {
   EXPECT_FALSE(std::filesystem::exists(Runner::checkpoint_path(dir)));  // removed when done
 }
 
+TEST(Checkpoint, TheProgressFileCarriesTheRunningEstimatesWithTheirErrors) {
+  // What `grains campaign status` shows beside a running job: strain, rate, ETA and the running
+  // error bars of the quantities a target-error stop would watch (here the protocol's: mu, phi).
+  const std::string dir = ::testing::TempDir() + "/grains_progress_file";
+  std::filesystem::remove_all(dir);
+  Scene s = normal_stress_scene(200, 1e-3, 1e-2, 0.57);
+  s.run.transient_strain = 0.1;
+  s.run.measure_strain = 0.3;
+  s.json = {{"test", "progress"}};
+  const nlohmann::json summary = Runner(s, RunOptions{dir, 1, false, 0, dir + "/progress.json"}).run();
+  std::ifstream in(dir + "/progress.json");
+  const nlohmann::json p = nlohmann::json::parse(in);
+  EXPECT_EQ(p["phase"], "completed");
+  EXPECT_EQ(p["eta_seconds"], 0.0);
+  ASSERT_TRUE(p.contains("estimates")) << p.dump();
+  for (const std::string& q : s.protocol.default_target_quantities()) {
+    ASSERT_TRUE(p["estimates"].contains(q)) << q << ": " << p.dump();
+    // The final record is the summary's estimate of the whole measured window.
+    EXPECT_DOUBLE_EQ(p["estimates"][q]["mean"].get<double>(), summary[q]["mean"].get<double>()) << q;
+    EXPECT_DOUBLE_EQ(p["estimates"][q]["stderr"].get<double>(), summary[q]["stderr"].get<double>()) << q;
+  }
+}
+
 TEST(Checkpoint, AResumeWithoutTheTimeSeriesItIndexesIsRefusedNamingTheFile) {
   // A job directory copied with its checkpoint but not its time series (the rows before the
   // checkpoint are only in the file): the resume says which file and what to do, and leaves the

@@ -7,6 +7,8 @@
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
+
 #include "campaign/campaign_spec.hpp"
 #include "campaign/store.hpp"
 #include "campaign_support.hpp"
@@ -148,11 +150,17 @@ TEST(CampaignRun, JobsHeldByAnotherHostStayHeldUntilThatHostIsNamedGone) {
     store.register_campaign(spec, jobs);
     held_id = jobs[1].id;
     ASSERT_TRUE(store.claim(held_id, ProcessIdentity{"lost-machine", 4242, "boot:1"}, 3, false));
+    // Its run's last progress record (on a file system both hosts see).
+    std::filesystem::create_directories(store.job_dir(held_id));
+    write_json(store.job_dir(held_id) + "/progress.json",
+               {{"phase", "measure"}, {"strain", 3.0}, {"target_strain", 11.0}, {"steps", 100}, {"steps_per_second", 4700.0},
+                {"eta_seconds", 2100.0}, {"estimates", {{"mu", {{"mean", 0.373}, {"stderr", 0.002}}}}}});
   }
   std::string out, err;
   ASSERT_EQ(run_grains({"campaign", "status", c, "--db", db}, dir.path("0"), &out, &err), 0);
   EXPECT_NE(out.find("campaign process 4242 on lost-machine (another host: if that machine is gone, campaign run "
-                     "--host-gone lost-machine takes it over)"),
+                     "--host-gone lost-machine takes it over)\n"
+                     "      strain 3.00/11.00 (measure), 4.7e+03 steps/s, ETA 35m00s, mu 0.373 +- 0.002"),
             std::string::npos)
       << out;
   run_grains({"campaign", "run", c, "--db", db, "-q"}, dir.path("1"), &out, &err);
