@@ -348,30 +348,39 @@ void figure_flow_curves(campaign::Store& store, const PlotOptions& o) {
   f.render();
 }
 
-std::string gaussian_expr(const GaussianComponent& c) {
+// A fitted component's density at x; with log_x, the density of u = log10(value) at x = u:
+// p(10^u) 10^u ln 10.
+std::string gaussian_expr(const GaussianComponent& c, bool log_x = false) {
+  const std::string v = log_x ? "(10**x)" : "x";
   std::ostringstream o;
-  o << "(" << num(c.weight) << "/(" << num(c.sigma) << "*sqrt(2*pi))*exp(-(x-(" << num(c.mean) << "))**2/(2*" << num(c.sigma)
-    << "**2)))";
+  o << "(" << num(c.weight) << "/(" << num(c.sigma) << "*sqrt(2*pi))*exp(-(" << v << "-(" << num(c.mean) << "))**2/(2*"
+    << num(c.sigma) << "**2))" << (log_x ? "*(10**x)*log(10)" : "") << ")";
   return o.str();
 }
 
+// h: of the values, or with log_x of their log10 (the fits are of the values either way).
 void plot_histogram_panel(Figure& f, const std::string& name, const Histogram& h, const PeakAnalysis& a,
-                          const std::string& xlabel, const std::string& title, const std::vector<double>& marks) {
+                          const std::string& xlabel, const std::string& title, const std::vector<double>& marks,
+                          bool log_x = false) {
   std::ostringstream d;
   d << "# centre density\n";
   for (std::size_t k = 0; k < h.counts.size(); ++k) d << num(0.5 * (h.edges[k] + h.edges[k + 1])) << ' ' << num(h.density[k]) << '\n';
   const std::string file = f.data(name + ".dat", d.str());
-  std::string one = gaussian_expr(a.one.components[0]);
-  std::string two = gaussian_expr(a.two.components[0]) + "+" + gaussian_expr(a.two.components[1]);
+  std::string one = gaussian_expr(a.one.components[0], log_x);
+  std::string two = gaussian_expr(a.two.components[0], log_x) + "+" + gaussian_expr(a.two.components[1], log_x);
   std::ostringstream& s = f.script();
-  s << "unset arrow\nset xlabel '" << xlabel << "'\nset ylabel 'P'\nset title " << quote(title) << " font ',10'\n"
-    << "set format x '%.2g'\nset xtics rotate by 30 right\n"
+  s << "unset arrow\nset xlabel '" << xlabel << (log_x ? " (log scale)" : "") << "'\nset ylabel '" << (log_x ? "P(log_{10})" : "P")
+    << "'\nset title " << quote(title) << " font ',10'\n"
+    << (log_x ? "set xtics 1\nset format x '10^{%.0f}'\nset xtics norotate\n" : "set format x '%.2g'\nset xtics rotate by 30 right\n")
     << "set style fill transparent solid 0.4 noborder\nset boxwidth " << num(h.edges[1] - h.edges[0]) << " absolute\n";
+  const auto at = [log_x](double v) { return log_x ? std::log10(v) : v; };
   int id = 10;
   for (double p : a.peaks)
-    s << "set arrow " << id++ << " from " << num(p) << ", graph 0 to " << num(p) << ", graph 1 nohead lc rgb '#444444' dt 3\n";
+    if (!log_x || p > 0)
+      s << "set arrow " << id++ << " from " << num(at(p)) << ", graph 0 to " << num(at(p)) << ", graph 1 nohead lc rgb '#444444' dt 3\n";
   for (double m : marks)
-    if (std::isfinite(m)) s << "set arrow " << id++ << " from " << num(m) << ", graph 0 to " << num(m) << ", graph 1 nohead lc rgb 'black' dt 2 lw 2\n";
+    if (std::isfinite(m) && (!log_x || m > 0))
+      s << "set arrow " << id++ << " from " << num(at(m)) << ", graph 0 to " << num(at(m)) << ", graph 1 nohead lc rgb 'black' dt 2 lw 2\n";
   s << "set samples 400\nplot " << file << " using 1:2 with boxes lc rgb '#7f9fbf' title 'histogram', " << one
     << " with lines lw 2 dt 2 lc rgb '#ff7f0e' title '1 Gaussian" << (a.chosen_components == 1 ? " (chosen)" : "") << "', " << two
     << " with lines lw 2 lc rgb '#d62728' title '2 Gaussians" << (a.chosen_components == 2 ? " (chosen)" : "") << "'\n";
@@ -490,7 +499,22 @@ void figure_histograms(campaign::Store& store, const PlotOptions& o) {
     t << point_label(r.point) << ": " << r.fit.peaks.size() << (r.fit.peaks.size() == 1 ? " peak" : " peaks");
     std::string q = r.quantity;
     std::replace(q.begin(), q.end(), '_', ' ');
-    plot_histogram_panel(f, "hist_" + std::to_string(k), r.histogram, r.fit, r.quantity == "sigma_xy" ? "Σ_{xy}" : q, t.str(), {});
+    Histogram h = r.histogram;
+    if (o.log_x) {
+      std::vector<double> u;
+      for (double v : r.series)
+        if (v > 0) u.push_back(std::log10(v));
+      if (u.size() < 2)
+        throw InputError("--log-x: " + point_label(r.point) + " has fewer than two positive " + r.quantity +
+                         " samples (draw it without --log-x)");
+      h = make_histogram(u);
+      // The density is of all samples: those <= 0 are counted, not drawn.
+      const double kept = static_cast<double>(u.size()) / static_cast<double>(r.series.size());
+      for (double& d : h.density) d *= kept;
+      if (u.size() < r.series.size()) t << " (" << r.series.size() - u.size() << " samples <= 0 not drawn)";
+    }
+    plot_histogram_panel(f, "hist_" + std::to_string(k), h, r.fit, r.quantity == "sigma_xy" ? "Σ_{xy}" : q, t.str(), {},
+                         o.log_x);
   }
   f.script() << "unset multiplot\n";
   f.render();

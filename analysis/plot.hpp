@@ -36,6 +36,9 @@ struct PlotOptions {
   // mu_I, phi_I, mu_J, phi_J, fixed_rate: the range of I (J) drawn (0: all), for the paper's
   // zoomed panels (Fig. 1b,d); the y range follows the points inside it.
   double x_min = 0, x_max = 0;
+  // histograms: bins and axis in log10 of the quantity, the fits drawn as densities of log10 (for
+  // states decades apart, e.g. an unjammed and a jammed one at fixed volume).
+  bool log_x = false;
 };
 
 const std::vector<std::string>& plot_figures();

@@ -31,6 +31,7 @@ struct PlotArgs {
   std::vector<std::string> protocols = {"fixed_volume"};
   std::string quantity = "sigma_xy";
   std::string x_range;
+  bool log_x = false;
   bool keep_unheld = false;
 };
 
@@ -84,6 +85,9 @@ int plot(const PlotArgs& a) {
   o.shear_rate = a.shear_rate;
   o.data_dir = a.data_dir;
   o.title = a.title;
+  o.log_x = a.log_x;
+  if (a.log_x && a.figure != "histograms")
+    throw InputError("--log-x is for --figure histograms (allowed there only), not " + a.figure);
   o.bistability = bistability_options(a.criterion, a.protocols, a.quantity, 200);
   if (!a.x_range.empty()) {
     const auto colon = a.x_range.find(':');
@@ -164,6 +168,9 @@ void add_analysis_commands(CLI::App& app, Action& action) {
   pl->add_option("--shear-rate", p->shear_rate, "histograms, timeseries: only state points at this shear rate");
   pl->add_option("--x-range", p->x_range,
                  "mu_I, phi_I, mu_J, phi_J, fixed_rate: LO:HI, the range of I (J) drawn (the zoomed Fig. 1b,d)");
+  pl->add_flag("--log-x", p->log_x,
+               "histograms: bins and axis in log10 of the quantity, the fits drawn as densities of log10 (for states "
+               "decades apart, e.g. unjammed and jammed at fixed volume)");
   pl->add_option("--quantity", p->quantity,
                  "histograms, timeseries: the time-series column drawn (default sigma_xy; sigma_yy with --protocols "
                  "fixed_normal_stress: the held stress against its set point, Fig. 1e)");

@@ -204,6 +204,7 @@ plot phi_I_zoom.png --campaign fig1 --figure phi_I --x-range 1e-4:1e-2 # Fig. 1d
 plot fixed_rate.png --campaign fig1 --figure fixed_rate          # the lines of fixed shear rate
 plot flow_curves.png --figure flow_curves --phi 0.59,0.597,0.605 # Fig. 1g,h
 plot histograms.png --figure histograms --shear-rate 1e-5        # Fig. 1f: P(Sigma_xy) at fixed volume
+plot histograms_log.png --figure histograms --shear-rate 1e-5 --log-x  # the same on a log axis (states decades apart)
 plot timeseries.png --figure timeseries --shear-rate 1e-5        # Fig. 1f: Sigma_xy(strain)
 plot sigma_yy_trace.png --figure timeseries --campaign fig1 --protocols fixed_normal_stress --quantity sigma_yy \
   --shear-rate 1e-5                                              # Fig. 1e: Sigma_yy(strain) at its set point 1.6e-3

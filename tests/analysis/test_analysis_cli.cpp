@@ -385,6 +385,15 @@ TEST(AnalysisCli, FiguresAreDrawn) {
   EXPECT_FALSE(std::filesystem::exists(dir.path("h_data/hist_2.dat")));
   EXPECT_EQ(cli(dir, {"plot", db, "--figure", "histograms", "--phi", "0.3", "--out", dir.path("h.png")}, &out, &err), 2);
   EXPECT_NE(err.find("no state point matches"), std::string::npos) << err;
+  // On a log axis (states decades apart): bins of log10, the fits as densities of log10.
+  ASSERT_EQ(cli(dir, {"plot", db, "--figure", "histograms", "--shear-rate", "1e-4", "--log-x", "--out", dir.path("hl.png"),
+                      "--data-dir", dir.path("hl_data")}, &out, &err), 0) << err;
+  EXPECT_TRUE(is_png(dir.path("hl.png")));
+  const std::string lgp = read_text(dir.path("hl_data/figure.gp"));
+  EXPECT_NE(lgp.find("*(10**x)*log(10)"), std::string::npos) << lgp;
+  EXPECT_NE(lgp.find("set format x '10^{%.0f}'"), std::string::npos) << lgp;
+  EXPECT_EQ(cli(dir, {"plot", db, "--figure", "mu_I", "--log-x", "--out", dir.path("hl.png")}, &out, &err), 2);
+  EXPECT_NE(err.find("--log-x is for --figure histograms"), std::string::npos) << err;
   // Fig. 1b,d: a zoomed range of I; the grey references (Jop on mu, Boyer on phi); windows
   // labelled with their significance.
   ASSERT_EQ(cli(dir, {"plot", db, "--figure", "phi_I", "--campaign", "fns", "--x-range", "1e-4:1e-2", "--out",
