@@ -47,6 +47,16 @@ void check_restart_is_bit_exact(const Scene& s, int n) {
   EXPECT_TRUE(same_bits(straight, second)) << s.protocol.name();
 }
 
+// A 200-particle fixed-Sigma_yy run of 0.4 strain (0.1 transient); `tag` identifies the scene in
+// the checkpoint header.
+Scene short_run_scene(const char* tag) {
+  Scene s = normal_stress_scene(200, 1e-3, 1e-2, 0.57);
+  s.run.transient_strain = 0.1;
+  s.run.measure_strain = 0.3;
+  s.json = {{"test", tag}};
+  return s;
+}
+
 nlohmann::json results_only(nlohmann::json s) {
   for (const char* k : {"wall_seconds", "cpu_seconds", "prepare_wall_seconds", "steps_per_second", "resumes",
                         "error_vs_cost", "threads"})
@@ -77,10 +87,7 @@ TEST(Checkpoint, RestartIsBitForBitForAWetScene) {
 TEST(Checkpoint, InterruptedRunResumesToTheSameSummary) {
   const std::string dir = ::testing::TempDir() + "/grains_ckpt_runner";
   std::filesystem::remove_all(dir);
-  Scene s = normal_stress_scene(200, 1e-3, 1e-2, 0.57);
-  s.run.transient_strain = 0.1;
-  s.run.measure_strain = 0.3;
-  s.json = {{"test", "interrupted"}};  // identifies the scene in the checkpoint header
+  const Scene s = short_run_scene("interrupted");
   const nlohmann::json straight = Runner(s, RunOptions{"", 1, false, 0, ""}).run();
   // Interrupted at 40% of the run (inside the start-up or the transient), then 30% later.
   const long steps = straight["steps"].get<long>();
@@ -113,10 +120,7 @@ TEST(Checkpoint, TheProgressFileCarriesTheRunningEstimatesWithTheirErrors) {
   // error bars of the quantities a target-error stop would watch (here the protocol's: mu, phi).
   const std::string dir = ::testing::TempDir() + "/grains_progress_file";
   std::filesystem::remove_all(dir);
-  Scene s = normal_stress_scene(200, 1e-3, 1e-2, 0.57);
-  s.run.transient_strain = 0.1;
-  s.run.measure_strain = 0.3;
-  s.json = {{"test", "progress"}};
+  const Scene s = short_run_scene("progress");
   const nlohmann::json summary = Runner(s, RunOptions{dir, 1, false, 0, dir + "/progress.json"}).run();
   std::ifstream in(dir + "/progress.json");
   const nlohmann::json p = nlohmann::json::parse(in);
@@ -137,10 +141,7 @@ TEST(Checkpoint, AResumeWithoutTheTimeSeriesItIndexesIsRefusedNamingTheFile) {
   // checkpoint for a complete copy (a campaign run then removes it and starts the job again).
   const std::string dir = ::testing::TempDir() + "/grains_ckpt_no_series";
   std::filesystem::remove_all(dir);
-  Scene s = normal_stress_scene(200, 1e-3, 1e-2, 0.57);
-  s.run.transient_strain = 0.1;
-  s.run.measure_strain = 0.3;
-  s.json = {{"test", "no series"}};
+  const Scene s = short_run_scene("no series");
   {
     Runner r(s, RunOptions{dir, 1, false, 0, ""});
     r.stop_after_steps(2000);
