@@ -112,10 +112,11 @@ pack_store() {  # NAME [snapshot]
     done
     if [ -f "$tmp/stage/$id/checkpoint.bin" ] || [ -f "$tmp/stage/$id/summary.json" ]; then ids+=("$id"); else rm -rf "$tmp/stage/$id"; fi
   done
-  # Keep the time series only where a figure reads them (Fig. 1e: the Sigma_yy traces at
-  # 1.6e-3; Fig. 1f: the fixed-volume scan at 1e-5; none of the frictionless control's);
+  # Keep the time series only where a figure reads them (Fig. 1e: the Sigma_yy trace at 1.6e-3
+  # and 1e-5; Fig. 1f: the fixed-volume scan at 1e-5; none of the frictionless control's);
   # results and summaries stay for every job.
-  local keep="(json_extract(sp.scene, '$.protocol.type') = 'fixed_normal_stress' AND json_extract(sp.scene, '$.protocol.sigma_yy') = 0.0016)
+  local keep="(json_extract(sp.scene, '$.protocol.type') = 'fixed_normal_stress' AND json_extract(sp.scene, '$.protocol.sigma_yy') = 0.0016
+             AND json_extract(sp.scene, '$.protocol.shear_rate') = 1e-05)
             OR (json_extract(sp.scene, '$.protocol.type') = 'fixed_volume' AND json_extract(sp.scene, '$.protocol.shear_rate') = 1e-05)"
   [ "$1" = fig1 ] || keep=0
   sqlite3 "$src" "DELETE FROM timeseries WHERE job_id IN (SELECT j.job_id FROM jobs j JOIN state_points sp USING (state_point_id)
