@@ -28,7 +28,6 @@ std::string progress_text(const std::string& path) {
   const std::optional<nlohmann::json> p = read_progress(path);
   if (!p || !p->is_object() || !(*p)["strain"].is_number() || !(*p)["target_strain"].is_number()) return "";
   std::ostringstream o;
-  o.precision(3);
   o << "\n      strain " << std::fixed << std::setprecision(2) << (*p)["strain"].get<double>() << "/"
     << (*p)["target_strain"].get<double>() << std::defaultfloat << std::setprecision(3);
   if ((*p)["phase"].is_string()) o << " (" << (*p)["phase"].get<std::string>() << ")";
@@ -118,10 +117,10 @@ std::string status_report(Store& store, const std::optional<CampaignSpec>& spec,
     }
     const std::optional<JobRow> row = store.job(h.id);
     const Liveness lv = liveness(h.owner);
+    const std::string progress = progress_text(store.job_dir(h.id) + "/" + job_files::progress);
     if (is_slurm_owner(h.owner)) {
       o << "  " << h.id.substr(0, 12) << "  " << (row ? point_text(*row) : "") << "  SLURM task "
-        << h.owner.host.substr(6) << " (" << slurm_state(h) << ")"
-        << progress_text(store.job_dir(h.id) + "/" + job_files::progress) << "\n";
+        << h.owner.host.substr(6) << " (" << slurm_state(h) << ")" << progress << "\n";
       continue;
     }
     o << "  " << h.id.substr(0, 12) << "  " << (row ? point_text(*row) : "") << "  campaign process " << h.owner.pid
@@ -130,7 +129,7 @@ std::string status_report(Store& store, const std::optional<CampaignSpec>& spec,
           : lv == Liveness::Gone ? " (gone: the next campaign run recovers it)"
                                  : " (another host: if that machine is gone, campaign run --host-gone " + h.owner.host +
                                        " takes it over)")
-      << (lv == Liveness::Gone ? "" : progress_text(store.job_dir(h.id) + "/" + job_files::progress)) << "\n";
+      << (lv == Liveness::Gone ? "" : progress) << "\n";
   }
 
   for (std::size_t k = 0; k < scopes.size(); ++k) {

@@ -179,29 +179,27 @@ void Runner::progress(bool final) {
   const double eta = dstrain > 0 ? (end - strain) / dstrain / std::max(rate, 1e-9) : NAN;
   static const char* names[] = {"start-up", "transient", "measure"};
   const char* phase = final ? outcome_name(outcome_) : names[st_.phase];
-  if (!opt_.progress_file.empty() || opt_.progress) {
-    // The running estimates of the measured window (once it has a few samples).
-    std::vector<std::pair<std::string, BlockEstimate>> running;
-    if (samples_.size() >= 8) {
-      const SeriesSet s = measured_series(samples_);
-      for (const std::string& q : progress_quantities(scene_)) running.emplace_back(q, estimate(s, q));
-    }
-    if (!opt_.progress_file.empty()) {
-      nlohmann::json p = {{"phase", phase}, {"strain", strain}, {"target_strain", end},
-                          {"steps", sim_.step_count()}, {"steps_per_second", rate},
-                          {"eta_seconds", final ? 0.0 : (std::isfinite(eta) ? eta : -1.0)}};
-      for (const auto& [q, e] : running) p["estimates"][q] = {{"mean", e.mean}, {"stderr", e.stderr_}};
-      write_file_atomically(opt_.progress_file, p.dump() + "\n");
-    }
-    if (opt_.progress) {
-      std::ostringstream o;
-      o << "[grains] " << std::left << std::setw(9) << phase << std::right << " strain " << std::fixed
-        << std::setprecision(3) << strain << "/" << end << std::defaultfloat << std::setprecision(3) << "  " << rate
-        << " steps/s  ETA " << (final ? "0s" : duration_text(eta));
-      for (const auto& [q, e] : running) o << "  " << q << " " << e.mean << " +- " << e.stderr_;
-      std::cerr << o.str() << std::endl;
-    }
+  if (opt_.progress_file.empty() && !opt_.progress) return;
+  // The running estimates of the measured window (once it has a few samples).
+  std::vector<std::pair<std::string, BlockEstimate>> running;
+  if (samples_.size() >= 8) {
+    const SeriesSet s = measured_series(samples_);
+    for (const std::string& q : progress_quantities(scene_)) running.emplace_back(q, estimate(s, q));
   }
+  if (!opt_.progress_file.empty()) {
+    nlohmann::json p = {{"phase", phase}, {"strain", strain}, {"target_strain", end},
+                        {"steps", sim_.step_count()}, {"steps_per_second", rate},
+                        {"eta_seconds", final ? 0.0 : (std::isfinite(eta) ? eta : -1.0)}};
+    for (const auto& [q, e] : running) p["estimates"][q] = {{"mean", e.mean}, {"stderr", e.stderr_}};
+    write_file_atomically(opt_.progress_file, p.dump() + "\n");
+  }
+  if (!opt_.progress) return;
+  std::ostringstream o;
+  o << "[grains] " << std::left << std::setw(9) << phase << std::right << " strain " << std::fixed
+    << std::setprecision(3) << strain << "/" << end << std::defaultfloat << std::setprecision(3) << "  " << rate
+    << " steps/s  ETA " << (final ? "0s" : duration_text(eta));
+  for (const auto& [q, e] : running) o << "  " << q << " " << e.mean << " +- " << e.stderr_;
+  std::cerr << o.str() << std::endl;
 }
 
 void Runner::write_checkpoint() {
