@@ -86,14 +86,43 @@ std::vector<FixedRateLine> fixed_rate_lines(const std::vector<StatePoint>& point
       [](const StatePoint& a, const StatePoint& b) { return a.inertial_number.mean < b.inertial_number.mean; });
 }
 
+namespace {
+
+bool same_rate(double a, double b) { return std::fabs(a - b) <= 1e-6 * std::max(std::fabs(a), std::fabs(b)); }
+
+// The point where phi, linear between state points a and b in the edge's parameter, equals the
+// target at fraction t of the way: every quantity interpolated at that fraction, the fraction's
+// error from the two phi errors. Leaves set_sigma_yy, along and segment to the caller.
+ReconstructedPoint crossing(const StatePoint& a, const StatePoint& b, double phi, double& t) {
+  const double dphi = b.phi.mean - a.phi.mean;
+  t = (phi - a.phi.mean) / dphi;
+  const double sig_t = std::hypot((1 - t) * safe_err(a.phi.stderr_), t * safe_err(b.phi.stderr_)) / std::fabs(dphi);
+  // The shear rate: measured (equal to the set one for these protocols), linear in ln.
+  const Value ga = a.shear_rate.mean > 0 ? a.shear_rate : Value{a.set_shear_rate, 0};
+  const Value gb = b.shear_rate.mean > 0 ? b.shear_rate : Value{b.set_shear_rate, 0};
+  ReconstructedPoint r;
+  r.shear_rate = interpolate(ga, gb, t, sig_t);
+  r.sigma_xy = interpolate(a.sigma_xy, b.sigma_xy, t, sig_t);
+  r.sigma_yy = interpolate(a.sigma_yy, b.sigma_yy, t, sig_t);
+  r.mu = interpolate(a.mu, b.mu, t, sig_t);
+  r.inertial_number = r.sigma_yy.mean > 0 ? r.shear_rate.mean / std::sqrt(r.sigma_yy.mean) : NAN;
+  return r;
+}
+
+}  // namespace
+
+const char* along_name(ReconstructedPoint::Along a) {
+  return a == ReconstructedPoint::Along::shear_rate ? "shear_rate" : "sigma_yy";
+}
+
 std::vector<FixedVolumeCurve> reconstruct_fixed_volume(const std::vector<FixedStressCurve>& curves,
                                                        const std::vector<double>& targets) {
   std::vector<FixedVolumeCurve> out;
   for (double phi : targets) {
-    FixedVolumeCurve fv;
-    fv.phi = phi;
-    for (const FixedStressCurve& c : curves) {
-      std::vector<ReconstructedPoint> found;
+    // Crossings on each fixed-Sigma_yy curve, between consecutive shear rates (in rate order).
+    std::vector<std::vector<ReconstructedPoint>> on_curve(curves.size());
+    for (std::size_t j = 0; j < curves.size(); ++j) {
+      const FixedStressCurve& c = curves[j];
       const std::size_t n = c.points.size();
       for (std::size_t k = 0; k + 1 < n; ++k) {
         const StatePoint& a = c.points[k];
@@ -103,30 +132,71 @@ std::vector<FixedVolumeCurve> reconstruct_fixed_volume(const std::vector<FixedSt
         const bool crosses = (pa == 0) || (pa * pb < 0) || (pb == 0 && k + 2 == n);
         if (!crosses || a.phi.mean == b.phi.mean) continue;
         if (!(a.set_shear_rate > 0 && b.set_shear_rate > 0)) continue;
-        const double dphi = b.phi.mean - a.phi.mean;
-        const double t = (phi - a.phi.mean) / dphi;
-        const double sig_t = std::hypot((1 - t) * safe_err(a.phi.stderr_), t * safe_err(b.phi.stderr_)) / std::fabs(dphi);
-        // The shear rate: measured (equal to the set one for these protocols), linear in ln.
-        const Value ga = a.shear_rate.mean > 0 ? a.shear_rate : Value{a.set_shear_rate, 0};
-        const Value gb = b.shear_rate.mean > 0 ? b.shear_rate : Value{b.set_shear_rate, 0};
-        ReconstructedPoint r;
+        double t = 0;
+        ReconstructedPoint r = crossing(a, b, phi, t);
+        r.along = ReconstructedPoint::Along::sigma_yy;
         r.set_sigma_yy = c.sigma_yy;
         r.segment = static_cast<int>(k);
-        r.shear_rate = interpolate(ga, gb, t, sig_t);
-        r.sigma_xy = interpolate(a.sigma_xy, b.sigma_xy, t, sig_t);
-        r.sigma_yy = interpolate(a.sigma_yy, b.sigma_yy, t, sig_t);
-        r.mu = interpolate(a.mu, b.mu, t, sig_t);
-        r.inertial_number = r.sigma_yy.mean > 0 ? r.shear_rate.mean / std::sqrt(r.sigma_yy.mean) : NAN;
-        found.push_back(r);
+        on_curve[j].push_back(r);
       }
-      for (ReconstructedPoint& r : found) {
-        r.multiple_crossings = found.size() > 1;
-        fv.points.push_back(r);
-      }
+      for (ReconstructedPoint& r : on_curve[j]) r.multiple_crossings = on_curve[j].size() > 1;
     }
-    std::stable_sort(fv.points.begin(), fv.points.end(), [](const ReconstructedPoint& a, const ReconstructedPoint& b) {
-      return a.set_sigma_yy < b.set_sigma_yy;
-    });
+    // Crossings at a fixed shear rate between consecutive curves that both sampled it, strip by
+    // strip. Strict brackets: a target exactly at a state point is its curve's crossing.
+    struct AtRate {
+      ReconstructedPoint p;
+      double rate, t;
+    };
+    std::vector<std::vector<AtRate>> in_strip(curves.empty() ? 0 : curves.size() - 1);
+    for (std::size_t j = 0; j + 1 < curves.size(); ++j) {
+      const FixedStressCurve& A = curves[j];
+      const FixedStressCurve& B = curves[j + 1];
+      if (!(A.sigma_yy > 0 && B.sigma_yy > 0)) continue;
+      for (const StatePoint& a : A.points)
+        for (const StatePoint& b : B.points) {
+          if (!(a.set_shear_rate > 0) || !same_rate(a.set_shear_rate, b.set_shear_rate)) continue;
+          if (!((a.phi.mean - phi) * (b.phi.mean - phi) < 0)) continue;
+          double t = 0;
+          ReconstructedPoint r = crossing(a, b, phi, t);
+          // Both ends at the rate these protocols impose: exact, whatever the fraction.
+          r.shear_rate = {a.set_shear_rate, 0.0};
+          r.inertial_number = r.sigma_yy.mean > 0 ? r.shear_rate.mean / std::sqrt(r.sigma_yy.mean) : NAN;
+          r.along = ReconstructedPoint::Along::shear_rate;
+          r.set_sigma_yy = std::exp((1 - t) * std::log(A.sigma_yy) + t * std::log(B.sigma_yy));
+          r.segment = static_cast<int>(j);
+          in_strip[j].push_back({r, a.set_shear_rate, t});
+        }
+    }
+    // A rate line that crosses the target in more than one strip: phi not monotonic in Sigma_yy.
+    for (auto& strip : in_strip)
+      for (AtRate& v : strip) {
+        int n = 0;
+        for (const auto& other : in_strip)
+          for (const AtRate& w : other) n += same_rate(w.rate, v.rate);
+        v.p.multiple_crossings = n > 1;
+      }
+    // The contour in order: each curve's crossings, then the strip above it, whose crossings run
+    // from the lower curve's crossing toward the upper one's (one each: the contour is monotonic
+    // in the rate inside the strip); where an end is missing (the contour leaves the sampled
+    // rates) away from or toward the one there is; with neither, or several, by Sigma_yy.
+    FixedVolumeCurve fv;
+    fv.phi = phi;
+    for (std::size_t j = 0; j < curves.size(); ++j) {
+      fv.points.insert(fv.points.end(), on_curve[j].begin(), on_curve[j].end());
+      if (j + 1 >= curves.size()) break;
+      std::vector<AtRate>& strip = in_strip[j];
+      const std::vector<ReconstructedPoint>&lo = on_curve[j], &hi = on_curve[j + 1];
+      auto key = [&](const AtRate& v) {
+        const double l = std::log(v.rate);
+        if (lo.size() == 1 && hi.size() == 1)
+          return hi[0].shear_rate.mean >= lo[0].shear_rate.mean ? l : -l;
+        if (lo.size() == 1 && hi.empty()) return std::fabs(l - std::log(lo[0].shear_rate.mean));
+        if (lo.empty() && hi.size() == 1) return -std::fabs(l - std::log(hi[0].shear_rate.mean));
+        return v.t;
+      };
+      std::stable_sort(strip.begin(), strip.end(), [&](const AtRate& a, const AtRate& b) { return key(a) < key(b); });
+      for (const AtRate& v : strip) fv.points.push_back(v.p);
+    }
     out.push_back(std::move(fv));
   }
   return out;

@@ -104,15 +104,18 @@ std::vector<Section> reconstruction_sections(campaign::Store& store, const Analy
   Section rec;
   rec.name = "reconstruction";
   rec.title = "fixed-volume curves reconstructed from the fixed-sigma_yy data (points of equal phi)";
-  rec.columns = {"phi", "set_sigma_yy", "shear_rate", "sigma_xy", "sigma_yy", "mu", "I", "multiple_crossings"};
+  rec.columns = {"phi", "along", "set_sigma_yy", "shear_rate", "sigma_xy", "sigma_yy", "mu", "I", "multiple_crossings"};
   for (const FixedVolumeCurve& c : reconstruct_fixed_volume(curves, targets))
     for (const ReconstructedPoint& p : c.points)
-      rec.rows.push_back({Cell::num(c.phi), Cell::num(p.set_sigma_yy), Cell::val(p.shear_rate), Cell::val(p.sigma_xy),
+      rec.rows.push_back({Cell::num(c.phi), Cell::str(along_name(p.along)), Cell::num(p.set_sigma_yy),
+                          Cell::val(p.shear_rate), Cell::val(p.sigma_xy),
                           Cell::val(p.sigma_yy), Cell::val(p.mu), Cell::num(p.inertial_number),
                           Cell::flag(p.multiple_crossings)});
   std::ostringstream t;
   for (double v : targets) t << (t.tellp() > 0 ? ", " : "") << v;
   rec.notes.push_back("phi targets: " + t.str() + " (--phi to choose)");
+  rec.notes.push_back("along sigma_yy: the crossing on a fixed-sigma_yy curve between two shear rates; along shear_rate: "
+                      "at a shear rate two consecutive curves both sampled, between them (set_sigma_yy interpolated in ln)");
 
   Section cmp;
   cmp.name = "direct_comparison";

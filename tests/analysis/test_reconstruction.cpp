@@ -52,6 +52,14 @@ double phi_loglinear(double g, double s) { return 0.60 - kA * std::log(g / 1e-3)
 double sxy_powerlaw(double g, double s) { return 0.4 * std::pow(s, 0.9) * std::pow(g, 0.1); }
 double exact_rate(double phi, double s) { return 1e-3 * std::exp((0.60 + kB * std::log(s / 1e-3) - phi) / kA); }
 
+// The crossings on fixed-Sigma_yy curves only (the paper's points of equal phi).
+std::vector<ReconstructedPoint> on_curves(const FixedVolumeCurve& c) {
+  std::vector<ReconstructedPoint> out;
+  for (const ReconstructedPoint& p : c.points)
+    if (p.along == ReconstructedPoint::Along::sigma_yy) out.push_back(p);
+  return out;
+}
+
 }  // namespace
 
 TEST(Reconstruction, ExactForAModelTheInterpolationRepresents) {
@@ -79,8 +87,11 @@ TEST(Reconstruction, ExactForAModelTheInterpolationRepresents) {
     }
   }
   // phi = 0.6 lies on all three curves; 0.58 only on the two whose rates reach that low phi.
-  EXPECT_EQ(rec[2].points.size(), 3u);
-  EXPECT_EQ(rec[0].points.size(), 2u);
+  EXPECT_EQ(on_curves(rec[2]).size(), 3u);
+  EXPECT_EQ(on_curves(rec[0]).size(), 2u);
+  // Between them, the crossings at the shear rates both neighbouring curves sampled (exact too:
+  // phi is linear in ln Sigma_yy at fixed rate).
+  EXPECT_GT(rec[1].points.size(), on_curves(rec[1]).size());  // 0.59: at 3.16e-3
   EXPECT_GE(points, 10);
   // A target outside every curve: an empty curve, not an extrapolation.
   EXPECT_TRUE(reconstruct_fixed_volume(curves, {0.7}).front().points.empty());
@@ -114,7 +125,7 @@ TEST(Reconstruction, ConvergesAtSecondOrderForACurvedModel) {
     const auto curves = fixed_stress_curves(grid_points({1e-3, 4e-3}, log_grid(1e-4, 1e-2, n), phi, sxy_powerlaw));
     double worst = 0;
     for (const FixedVolumeCurve& c : reconstruct_fixed_volume(curves, {0.59, 0.6, 0.61}))
-      for (const ReconstructedPoint& p : c.points)
+      for (const ReconstructedPoint& p : on_curves(c))
         worst = std::max(worst, std::fabs(std::log(p.shear_rate.mean / exact(c.phi, p.set_sigma_yy))));
     return worst;
   };
@@ -135,7 +146,7 @@ TEST(Reconstruction, SShapedFixedVolumeCurveHasThreeBranchesAtOneRate) {
   const auto curves = fixed_stress_curves(grid_points(sigmas, rates, phi_s, sxy_powerlaw));
   const auto rec = reconstruct_fixed_volume(curves, {0.6});
   const FixedVolumeCurve& c = rec[0];
-  ASSERT_EQ(c.points.size(), sigmas.size());
+  ASSERT_EQ(on_curves(c).size(), sigmas.size());
   int down = 0;
   for (std::size_t k = 1; k < c.points.size(); ++k) down += c.points[k].shear_rate.mean < c.points[k - 1].shear_rate.mean;
   EXPECT_GT(down, 0) << "the rate must fall somewhere along increasing Sigma_yy (dSigma_yy/dgdot|phi < 0)";
@@ -148,6 +159,48 @@ TEST(Reconstruction, SShapedFixedVolumeCurveHasThreeBranchesAtOneRate) {
   std::size_t most = 0;
   for (double g : log_grid(lo * 1.01, hi * 0.99, 50)) most = std::max(most, evaluate_at_rate(c, g).size());
   EXPECT_EQ(most, 3u);
+  // At a rate between the turning points phi is not monotonic in Sigma_yy: the fixed-rate line
+  // crosses the target more than once, and says so.
+  int flagged = 0;
+  for (const ReconstructedPoint& p : c.points) flagged += p.along == ReconstructedPoint::Along::shear_rate && p.multiple_crossings;
+  EXPECT_GE(flagged, 3);
+}
+
+TEST(Reconstruction, FixedRateCrossingsFollowACurvedFlowCurve) {
+  // phi linear in the shear rate (curved in ln gdot) and in ln Sigma_yy, mu a function of the
+  // rate alone: at fixed phi, ln(Sigma_yy / 1e-3) = (phi - 0.6 + 20 gdot) / 0.01, convex in ln gdot.
+  // On three curves a factor 2.5 apart the crossings along the curves alone give a straight
+  // ln-ln line between gdot = 5e-5 and 5e-4; the fixed-rate crossings are exact at the rates sampled.
+  auto phi = [](double g, double s) { return 0.60 - 20.0 * g + 0.01 * std::log(s / 1e-3); };
+  auto mu = [](double g) { return 0.37 + 0.5 * std::sqrt(g); };
+  auto sxy = [&](double g, double s) { return mu(g) * s; };
+  auto exact_sigma = [](double target, double g) { return 1e-3 * std::exp((target - 0.6 + 20.0 * g) / 0.01); };
+  const std::vector<double> rates = log_grid(1e-5, 1e-2, 10);
+  const auto curves = fixed_stress_curves(grid_points({1e-3, 2.5e-3, 6.3e-3}, rates, phi, sxy));
+  const double target = 0.599;
+  const FixedVolumeCurve c = reconstruct_fixed_volume(curves, {target})[0];
+  ASSERT_EQ(on_curves(c).size(), 3u);
+  int at_rates = 0;
+  for (const ReconstructedPoint& p : c.points) {
+    if (p.along != ReconstructedPoint::Along::shear_rate) continue;
+    ++at_rates;
+    const double g = p.shear_rate.mean, s = exact_sigma(target, g);
+    EXPECT_NEAR(p.set_sigma_yy / s, 1.0, 1e-10) << "rate " << g;
+    EXPECT_NEAR(p.sigma_yy.mean / s, 1.0, 1e-10) << "rate " << g;
+    EXPECT_NEAR(p.sigma_xy.mean / sxy(g, s), 1.0, 1e-10) << "rate " << g;
+    EXPECT_FALSE(p.multiple_crossings);
+  }
+  EXPECT_EQ(at_rates, 3);  // 1e-4, 2.15e-4, 4.64e-4, between the first two curves; none between the last two
+  // The flow curve evaluated at a sampled rate inside the first cell: the exact value, where
+  // the crossings along the curves alone are off by more than 20 %.
+  const double g = rates[4];  // 2.15e-4
+  const std::vector<CurveValue> v = evaluate_at_rate(c, g);
+  ASSERT_EQ(v.size(), 1u);
+  EXPECT_NEAR(v[0].sigma_yy.mean / exact_sigma(target, g), 1.0, 1e-10);
+  FixedVolumeCurve coarse{target, on_curves(c)};
+  const std::vector<CurveValue> w = evaluate_at_rate(coarse, g);
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_GT(w[0].sigma_yy.mean / exact_sigma(target, g), 1.2);
 }
 
 TEST(Reconstruction, DirectFixedVolumePointsAgreeWithTheModel) {
@@ -184,7 +237,7 @@ TEST(Reconstruction, DefaultTargetsLieWhereTwoCurvesReach) {
   const auto curves = fixed_stress_curves(grid_points({1e-3, 4e-3}, log_grid(1e-4, 1e-2, 5), phi_loglinear, sxy_powerlaw));
   const std::vector<double> t = default_phi_targets(curves, 5);
   ASSERT_EQ(t.size(), 5u);
-  for (double phi : t) EXPECT_EQ(reconstruct_fixed_volume(curves, {phi})[0].points.size(), 2u) << phi;
+  for (double phi : t) EXPECT_EQ(on_curves(reconstruct_fixed_volume(curves, {phi})[0]).size(), 2u) << phi;
 }
 
 TEST(Slopes, FiniteDifferencesAndTheirErrors) {
