@@ -19,6 +19,7 @@
 #include "campaign/text_table.hpp"
 #include "core/duration_text.hpp"
 #include "core/error.hpp"
+#include "run/summary.hpp"
 
 namespace grains::cli {
 
@@ -178,6 +179,57 @@ int campaign_status(const CampaignArgs& a) {
   }
   std::cout << status_report(store, spec);
   return 0;
+}
+
+// Summaries written before the calibrated drift test, tested again from their job
+// directories' time series (the runs themselves are not repeated).
+int campaign_retest_drift(const CampaignArgs& a) {
+  std::optional<std::string> campaign;
+  std::string db = a.path;
+  if (!is_sqlite_file(a.path)) {
+    const CampaignSpec spec = load_campaign_file(a.path);
+    db = a.db.empty() ? spec.database_path() : a.db;
+    campaign = spec.name;
+  }
+  existing_store(db, "");
+  Store store(db, a.dry_run ? Store::Access::Read : Store::Access::Write);
+  TextTable t;
+  t.header = {"job_id", "seed", "drifting_before", "drifting_after", "result"};
+  t.right_align = {false, true, false, false, false};
+  auto list = [](const std::vector<std::string>& v) {
+    std::string s;
+    for (const std::string& x : v) s += (s.empty() ? "" : ",") + x;
+    return s.empty() ? std::string("-") : s;
+  };
+  int retested = 0, changed = 0, current = 0, no_series = 0, refused = 0;
+  for (const Store::StoredSummary& j : store.done_summaries(campaign)) {
+    if (has_calibrated_drift_test(j.summary)) {
+      ++current;
+      continue;
+    }
+    const std::string csv = store.job_dir(j.id) + "/timeseries.csv";
+    if (!std::filesystem::exists(csv)) {
+      ++no_series;
+      t.rows.push_back({j.id.substr(0, 12), std::to_string(j.seed), "", "", "skipped: no " + csv});
+      continue;
+    }
+    try {
+      const DriftRetest r = retest_drift(j.summary, read_measured_samples(csv));
+      if (!a.dry_run) store.replace_summary(j.id, r.summary);
+      ++retested;
+      changed += r.before != r.after;
+      t.rows.push_back({j.id.substr(0, 12), std::to_string(j.seed), list(r.before), list(r.after),
+                        std::string(a.dry_run ? "would retest" : "retested") + (r.before != r.after ? "" : ", same list")});
+    } catch (const InputError& e) {
+      ++refused;
+      t.rows.push_back({j.id.substr(0, 12), std::to_string(j.seed), "", "", std::string("refused: ") + e.what()});
+    }
+  }
+  if (!t.rows.empty()) std::cout << t.render();
+  std::cout << retested << (a.dry_run ? " would be retested" : " retested") << " (" << changed
+            << " with another drifting list), " << current << " already with the calibrated test, " << no_series
+            << " without a time series here, " << refused << " refused\n";
+  return refused > 0 ? 2 : 0;  // the others are updated
 }
 
 int campaign_expand(const CampaignArgs& a) {
@@ -400,6 +452,17 @@ void add_campaign_commands(CLI::App& app, Action& action) {
   status->add_option("campaign_or_db", args->path, "campaign JSON file or its SQLite store")->required();
   status->add_option("--db", args->db, "SQLite store of the campaign file (default: its store.path or results/<name>.sqlite)");
   status->callback([&action, args] { action = [args] { return campaign_status(*args); }; });
+
+  CLI::App* retest = campaign->add_subcommand(
+      "retest-drift",
+      "test stored summaries written before the calibrated drift test again, from their job directories' time series "
+      "(means and errors are checked and kept; only the trends and the drifting list change)");
+  retest->add_option("campaign_or_db", args->path, "campaign JSON file (its jobs only) or SQLite store (every done job)")->required();
+  retest->add_option("--db", args->db, "SQLite store of the campaign file (default: its store.path or results/<name>.sqlite)");
+  retest->add_flag("--dry-run", args->dry_run, "show what would change; write nothing");
+  retest->footer("Exit status: 0 done, 2 a job's time series did not match its summary (refused and named; the others "
+                 "are updated).");
+  retest->callback([&action, args] { action = [args] { return campaign_retest_drift(*args); }; });
 
   CLI::App* expand_cmd = campaign->add_subcommand("expand", "list a campaign's jobs (ids, grid points, seeds) without running anything");
   expand_cmd->add_option("campaign", args->path, "campaign JSON file")->required();

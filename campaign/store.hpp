@@ -95,6 +95,16 @@ class Store {
   // The identity scene of a job (its state point's scene with its seed).
   nlohmann::json job_scene(const std::string& id);
 
+  // Done jobs (id, seed, summary.json as stored), of one campaign or all, in job-id order.
+  struct StoredSummary {
+    std::string id;
+    std::uint64_t seed = 0;
+    nlohmann::json summary;
+  };
+  std::vector<StoredSummary> done_summaries(const std::optional<std::string>& campaign = std::nullopt);
+  // Replaces a done job's stored summary.json (job_summaries.summary; its results rows stay).
+  void replace_summary(const std::string& job_id, const nlohmann::json& summary);
+
   // Atomically takes a pending job, or a failed one with attempts < max_attempts, for `owner`
   // and opens its job_runs row. nullopt when another process has it or it is finished.
   std::optional<ClaimedJob> claim(const std::string& id, const ProcessIdentity& owner, int max_attempts, bool resumed);

@@ -191,4 +191,24 @@ void Store::store_profiles(const std::string& id, const std::string& mode) {
   }
 }
 
+std::vector<Store::StoredSummary> Store::done_summaries(const std::optional<std::string>& campaign) {
+  std::string sql =
+      "SELECT j.job_id, j.seed, s.summary FROM jobs j JOIN job_summaries s ON s.job_id = j.job_id WHERE j.state = 'done'";
+  if (campaign) sql += " AND j.job_id IN (SELECT job_id FROM campaign_jobs WHERE campaign = ?)";
+  sql += " ORDER BY j.job_id";
+  Statement st = db_.prepare(sql);
+  if (campaign) st.bind(1, *campaign);
+  std::vector<StoredSummary> out;
+  while (st.step())
+    out.push_back({st.text(0), static_cast<std::uint64_t>(st.integer(1)), nlohmann::json::parse(st.text(2))});
+  return out;
+}
+
+void Store::replace_summary(const std::string& job_id, const nlohmann::json& summary) {
+  Statement st = db_.prepare("UPDATE job_summaries SET summary = ? WHERE job_id = ? "
+                             "AND job_id IN (SELECT job_id FROM jobs WHERE state = 'done')");
+  st.bind(1, summary.dump()).bind(2, job_id).run();
+  if (st.changes() != 1) throw std::runtime_error("job " + job_id + " has no stored summary of a done run in " + path_);
+}
+
 }  // namespace grains::campaign

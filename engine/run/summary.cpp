@@ -1,9 +1,14 @@
 #include "run/summary.hpp"
 
 #include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
 #include <stdexcept>
 
+#include "core/error.hpp"
 #include "stats/trend.hpp"
+#include "version.hpp"
 
 namespace grains {
 
@@ -135,6 +140,156 @@ nlohmann::json steady_state_json(const std::vector<Sample>& measured, double sam
   }
   out["error_vs_cost"] = cost;
   return out;
+}
+
+namespace {
+
+std::vector<std::string> split_csv_line(const std::string& line) {
+  std::vector<std::string> cells;
+  std::string cell;
+  std::istringstream in(line);
+  while (std::getline(in, cell, ',')) cells.push_back(cell);
+  if (!line.empty() && line.back() == ',') cells.emplace_back();
+  return cells;
+}
+
+std::vector<std::string> string_list(const nlohmann::json& j) {
+  std::vector<std::string> out;
+  if (j.is_array())
+    for (const auto& v : j)
+      if (v.is_string()) out.push_back(v.get<std::string>());
+  return out;
+}
+
+}  // namespace
+
+std::vector<Sample> read_measured_samples(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError("cannot read " + path);
+  std::string line;
+  if (!std::getline(in, line)) throw InputError(path + " is empty (no header)");
+  const std::vector<std::string> header = split_csv_line(line);
+  auto column = [&](const std::string& name, bool required) -> int {
+    for (std::size_t k = 0; k < header.size(); ++k)
+      if (header[k] == name) return static_cast<int>(k);
+    if (required) throw InputError(path + ": no column '" + name + "' in the header");
+    return -1;
+  };
+  const int c_step = column("step", true), c_time = column("time", true), c_strain = column("strain", true),
+            c_measured = column("measured", true), c_xy = column("sigma_xy", true), c_yy = column("sigma_yy", true),
+            c_xx = column("sigma_xx", true), c_zz = column("sigma_zz", true), c_xz = column("sigma_xz", true),
+            c_yz = column("sigma_yz", true), c_kxy = column("kinetic_sigma_xy", true),
+            c_kyy = column("kinetic_sigma_yy", true), c_kxx = column("kinetic_sigma_xx", true),
+            c_kzz = column("kinetic_sigma_zz", true), c_phi = column("phi", true), c_z = column("z", true),
+            c_zr = column("z_without_rattlers", true), c_rf = column("rattler_fraction", true),
+            c_ke = column("kinetic_energy", true), c_re = column("rotational_energy", true), c_ly = column("ly", true),
+            c_rate = column("shear_rate", true), c_cpu = column("cpu_seconds", true),
+            c_lxy = column("lubrication_sigma_xy", false), c_lyy = column("lubrication_sigma_yy", false);
+  std::vector<Sample> out;
+  std::size_t row = 0;
+  while (std::getline(in, line)) {
+    ++row;
+    if (line.empty()) continue;
+    const std::vector<std::string> cells = split_csv_line(line);
+    if (cells.size() < header.size())
+      throw InputError(path + ": data row " + std::to_string(row) + " has " + std::to_string(cells.size()) + " of " +
+                       std::to_string(header.size()) + " columns");
+    auto num = [&](int c) {
+      const std::string& t = cells[static_cast<std::size_t>(c)];
+      char* end = nullptr;
+      const double v = std::strtod(t.c_str(), &end);
+      if (t.empty() || end != t.c_str() + t.size())
+        throw InputError(path + ": data row " + std::to_string(row) + ", column '" + header[static_cast<std::size_t>(c)] +
+                         "': '" + t + "' is not a number");
+      return v;
+    };
+    if (num(c_measured) != 1) continue;
+    Sample s;
+    s.step = static_cast<long>(num(c_step));
+    s.time = num(c_time);
+    s.strain = num(c_strain);
+    // The file has the pair stress (contact + lubrication); StressTensor keeps tension positive.
+    StressTensor pair;
+    pair.sigma[0] = -num(c_xx);
+    pair.sigma[4] = -num(c_yy);
+    pair.sigma[8] = -num(c_zz);
+    pair.sigma[1] = pair.sigma[3] = num(c_xy);
+    pair.sigma[2] = pair.sigma[6] = num(c_xz);
+    pair.sigma[5] = pair.sigma[7] = num(c_yz);
+    s.contact = pair;
+    if (c_lxy >= 0 && c_lyy >= 0) {
+      s.lubrication.sigma[1] = s.lubrication.sigma[3] = num(c_lxy);
+      s.lubrication.sigma[4] = -num(c_lyy);
+      s.contact.sigma[1] -= s.lubrication.sigma[1];
+      s.contact.sigma[3] -= s.lubrication.sigma[3];
+      s.contact.sigma[4] -= s.lubrication.sigma[4];
+    }
+    s.kinetic.sigma[0] = -num(c_kxx);
+    s.kinetic.sigma[4] = -num(c_kyy);
+    s.kinetic.sigma[8] = -num(c_kzz);
+    s.kinetic.sigma[1] = s.kinetic.sigma[3] = num(c_kxy);
+    s.phi = num(c_phi);
+    s.z.z = num(c_z);
+    s.z.z_without_rattlers = num(c_zr);
+    s.z.rattler_fraction = num(c_rf);
+    s.energy.translational = num(c_ke);
+    s.energy.rotational = num(c_re);
+    s.ly = num(c_ly);
+    s.shear_rate = num(c_rate);
+    s.cpu_seconds = num(c_cpu);
+    out.push_back(s);
+  }
+  return out;
+}
+
+bool has_calibrated_drift_test(const nlohmann::json& summary) {
+  bool any = false;
+  for (const auto& [name, q] : summary.items()) {
+    if (!q.is_object() || !q.contains("trend")) continue;
+    any = true;
+    if (!q["trend"].is_object() || !q["trend"].contains("p_value")) return false;
+  }
+  return any;
+}
+
+DriftRetest retest_drift(const nlohmann::json& summary, const std::vector<Sample>& measured) {
+  if (!summary.is_object()) throw InputError("the summary is not a JSON object");
+  const nlohmann::json* run = summary.contains("scene") && summary["scene"].contains("run") ? &summary["scene"]["run"] : nullptr;
+  if (!run || !run->contains("sample_every_strain") || !(*run)["sample_every_strain"].is_number())
+    throw InputError("the summary has no scene.run.sample_every_strain");
+  const double sample_strain = (*run)["sample_every_strain"].get<double>();
+  const double viscosity = summary.contains("viscosity") && summary["viscosity"].is_number() ? summary["viscosity"].get<double>() : 0.0;
+  if (summary.contains("samples") && summary["samples"].is_number_integer() &&
+      summary["samples"].get<std::size_t>() != measured.size())
+    throw InputError("the time series has " + std::to_string(measured.size()) + " measured samples, the summary " +
+                     std::to_string(summary["samples"].get<std::size_t>()));
+  const nlohmann::json fresh = steady_state_json(measured, sample_strain, viscosity);
+  DriftRetest r;
+  r.summary = summary;
+  r.before = string_list(summary.value("drifting", nlohmann::json::array()));
+  for (auto& [name, q] : r.summary.items()) {
+    if (!q.is_object() || !q.contains("trend")) continue;
+    if (!fresh.contains(name) || !fresh[name].contains("trend"))
+      throw InputError("this version computes no drift test of '" + name + "'");
+    const nlohmann::json& f = fresh[name];
+    if (q.contains("mean") && q["mean"].is_number()) {
+      const double a = q["mean"].get<double>(), b = f["mean"].get<double>();
+      const double se = q.contains("stderr") && q["stderr"].is_number() ? std::fabs(q["stderr"].get<double>()) : 0.0;
+      if (!(std::fabs(a - b) <= 1e-6 * (std::fabs(a) + se)))
+        throw InputError("'" + name + "': the time series gives the mean " + std::to_string(b) + ", the summary " +
+                         std::to_string(a) + " (not the same run, or the file was cut)");
+    }
+    q["trend"] = f["trend"];
+  }
+  // In this version's order, of the quantities the stored summary has.
+  for (const std::string& name : string_list(fresh["drifting"]))
+    if (r.summary.contains(name) && r.summary[name].is_object() && r.summary[name].contains("trend")) r.after.push_back(name);
+  r.summary["drifting"] = r.after;
+  r.summary["drift_retest"] = {{"code_version", std::string(kGitVersion)},
+                               {"previous_drifting", r.before},
+                               {"rule", "Student-t p < " + std::to_string(kDriftFalseAlarm) +
+                                            " with blocks - 2 degrees of freedom, blocks from the detrended series"}};
+  return r;
 }
 
 }  // namespace grains

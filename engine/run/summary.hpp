@@ -33,4 +33,25 @@ nlohmann::json estimate_json(const BlockEstimate& e, double sample_strain);
 // the lubrication part of the stress, J, the viscous shear rate and the Stokes number).
 nlohmann::json steady_state_json(const std::vector<Sample>& measured, double sample_strain, double viscosity = 0);
 
+// The measured samples of a run's timeseries.csv (the rows with measured = 1), to the file's
+// 10 significant digits: the pair stress, its lubrication part (wet), the kinetic stress, phi,
+// contact numbers, energies, L_y, the shear rate and CPU seconds. Not in the file, so zero:
+// max_overlap_ratio and the kinetic off-diagonal xz, yz. InputError names the file and the row
+// for a missing column, a short row or a value that is not a number.
+std::vector<Sample> read_measured_samples(const std::string& timeseries_csv);
+
+// A summary written with an older drift test, tested again with this version's (calibrated:
+// stats/trend.hpp) on the run's measured samples. The samples must be the run's: their count
+// and every quantity's mean must agree with the stored ones (to 1e-6 of |mean| + stderr: the
+// file's rounding), else InputError says which differs. Only each quantity's "trend" and the
+// "drifting" list change; "drift_retest" records the code version and the previous list.
+struct DriftRetest {
+  nlohmann::json summary;
+  std::vector<std::string> before, after;  // the drifting lists
+};
+DriftRetest retest_drift(const nlohmann::json& summary, const std::vector<Sample>& measured);
+
+// True when every quantity's trend in the summary carries the calibrated test's p_value.
+bool has_calibrated_drift_test(const nlohmann::json& summary);
+
 }  // namespace grains

@@ -1,7 +1,8 @@
 // `grains campaign run|status|expand` and `grains query` as a user runs them: running again
 // is the resume (nothing new runs), extending an axis runs only the new jobs, failures are
 // retried up to the limit with their error kept, and jobs left running by a process that no
-// longer exists are recovered, and those of a host named gone.
+// longer exists are recovered, and those of a host named gone; summaries of an older drift
+// test are tested again from the jobs' time series.
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -179,6 +180,78 @@ TEST(CampaignRun, JobsHeldByAnotherHostStayHeldUntilThatHostIsNamedGone) {
   Database d(db, Database::Mode::ReadOnly);
   EXPECT_EQ(rows(d, "SELECT run, outcome, host FROM job_runs WHERE job_id = '" + held_id + "' ORDER BY run"),
             (std::vector<std::vector<std::string>>{{"1", "abandoned", "lost-machine"}, {"2", "done", host_name()}}));
+}
+
+TEST(CampaignRun, RetestDriftRestoresTheCalibratedTestFromTheJobsTimeSeries) {
+  ScratchDir dir("run");
+  const std::string c = write_json(dir.path("c.json"), tiny_campaign("retest", 1, 0.2));
+  const std::string db = dir.path("retest.sqlite");
+  std::string out, err;
+  ASSERT_EQ(run_grains({"campaign", "run", c, "--db", db, "-q"}, dir.path("0"), &out, &err), 0) << out << err;
+  std::vector<Store::StoredSummary> original;
+  {
+    // Make the stored summaries look like the older rule's: no p-values, another drifting list.
+    Store store(db, Store::Access::Write);
+    original = store.done_summaries("retest");
+    ASSERT_EQ(original.size(), 4u);
+    for (const Store::StoredSummary& j : original) {
+      nlohmann::json old = j.summary;
+      int trends = 0;
+      for (auto& [name, q] : old.items())
+        if (q.is_object() && q.contains("trend")) {
+          q["trend"].erase("p_value");
+          q["trend"].erase("blocks");
+          q["trend"]["t_statistic"] = 99.0;
+          ++trends;
+        }
+      ASSERT_GT(trends, 10);
+      old["drifting"] = {"phi"};
+      store.replace_summary(j.id, old);
+    }
+  }
+  ASSERT_EQ(run_grains({"campaign", "retest-drift", db, "--dry-run"}, dir.path("1"), &out, &err), 0) << out << err;
+  EXPECT_NE(out.find("4 would be retested"), std::string::npos) << out;
+  ASSERT_EQ(run_grains({"campaign", "retest-drift", c, "--db", db}, dir.path("2"), &out, &err), 0) << out << err;
+  EXPECT_NE(out.find("4 retested"), std::string::npos) << out;
+  {
+    Store store(db, Store::Access::Read);
+    const std::vector<Store::StoredSummary> now = store.done_summaries();
+    ASSERT_EQ(now.size(), original.size());
+    for (std::size_t k = 0; k < now.size(); ++k) {
+      const nlohmann::json &a = original[k].summary, &b = now[k].summary;
+      ASSERT_EQ(now[k].id, original[k].id);
+      EXPECT_EQ(b["drifting"], a["drifting"]) << "the run's own list, from its time series";
+      EXPECT_EQ(b["drift_retest"]["previous_drifting"], nlohmann::json({"phi"}));
+      for (const char* q : {"phi", "sigma_xy", "sigma_yy", "mu", "z", "inertial_number"}) {
+        EXPECT_EQ(b[q]["mean"], a[q]["mean"]) << q << ": the stored statistics are kept";
+        EXPECT_EQ(b[q]["trend"]["blocks"], a[q]["trend"]["blocks"]) << q;
+        EXPECT_NEAR(b[q]["trend"]["p_value"].get<double>(), a[q]["trend"]["p_value"].get<double>(), 1e-6) << q;
+        EXPECT_NEAR(b[q]["trend"]["t_statistic"].get<double>(), a[q]["trend"]["t_statistic"].get<double>(), 1e-5) << q;
+      }
+    }
+  }
+  ASSERT_EQ(run_grains({"campaign", "retest-drift", db}, dir.path("3"), &out, &err), 0) << out << err;
+  EXPECT_NE(out.find("0 retested (0 with another drifting list), 4 already with the calibrated test"), std::string::npos) << out;
+
+  // A summary its time series does not match is refused and named; a job without one is skipped.
+  {
+    Store store(db, Store::Access::Write);
+    nlohmann::json bad = original[0].summary;
+    bad["phi"]["trend"].erase("p_value");
+    bad["phi"]["mean"] = bad["phi"]["mean"].get<double>() * 1.01;
+    store.replace_summary(original[0].id, bad);
+    nlohmann::json gone = original[1].summary;
+    gone["phi"]["trend"].erase("p_value");
+    store.replace_summary(original[1].id, gone);
+    std::filesystem::rename(store.job_dir(original[1].id) + "/timeseries.csv", dir.path("moved.csv"));
+  }
+  ASSERT_EQ(run_grains({"campaign", "retest-drift", db}, dir.path("4"), &out, &err), 2) << out << err;
+  EXPECT_NE(out.find("refused: 'phi': the time series gives the mean"), std::string::npos) << out;
+  EXPECT_NE(out.find("skipped: no "), std::string::npos) << out;
+  EXPECT_NE(out.find("0 retested (0 with another drifting list), 2 already with the calibrated test, 1 without a time "
+                     "series here, 1 refused"),
+            std::string::npos)
+      << out;
 }
 
 }  // namespace
