@@ -58,7 +58,9 @@ std::string short_number(double v) { return printf_text("%.*g", 6, v); }
 
 std::string with_error(double mean, std::optional<double> err) {
   if (!std::isfinite(mean)) return exact_number(mean);
-  if (!err || !std::isfinite(*err) || *err <= 0) return short_number(mean);
+  // An error below 1e-12 of the mean is rounding in a set value's statistics (a constant
+  // series' scatter), not a measured uncertainty: the mean alone, not 13 digits of it.
+  if (!err || !std::isfinite(*err) || *err <= 0 || *err <= 1e-12 * std::fabs(mean)) return short_number(mean);
   const int err_exp = static_cast<int>(std::floor(std::log10(*err)));
   const int decimals = 1 - err_exp;  // two significant digits of the error
   const double a = std::fabs(mean);

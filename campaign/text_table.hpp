@@ -18,7 +18,8 @@ struct TextTable {
 std::string exact_number(double v);
 // About six significant digits, for tables ("0.001", "1.6e-05").
 std::string short_number(double v);
-// "0.4211 ± 0.0032", "1.234e-05 ± 3.1e-07"; the mean alone when err is missing or zero.
+// "0.4211 ± 0.0032", "1.234e-05 ± 3.1e-07"; the mean alone when err is missing, zero or below
+// 1e-12 of the mean (rounding).
 std::string with_error(double mean, std::optional<double> err);
 std::string csv_field(const std::string& s);
 

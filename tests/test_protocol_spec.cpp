@@ -132,7 +132,19 @@ TEST(ProtocolSpec, AStrictReadNamesTheMissingFieldALenientOneReadsWhatItCan) {
   EXPECT_EQ(partial->shear_rate(), 0.0);
   EXPECT_EQ(partial->packing_phi(), 0.5);
   // The other controller's gains are an error in either reading.
-  EXPECT_THROW(ProtocolSpec::read({{"type", "fixed_normal_stress"}, {"gain", 1.0}}), InputError);
+  EXPECT_THROW(ProtocolSpec::read({{"type", "fixed_normal_stress"}, {"controller", "relative"}, {"gain", 1.0}}), InputError);
+  EXPECT_THROW(ProtocolSpec::from_json({{"type", "fixed_normal_stress"}, {"start_phi", 0.58}, {"shear_rate", 1e-3},
+                                        {"sigma_yy", 1e-3}, {"gain", 1.0}}),
+               InputError);
+  // Except that a stored scene from before the relative controller, with the paper's gains and no
+  // controller field, ran the paper's law and reads as it (results/fig1_small, fig4_small).
+  const auto old = ProtocolSpec::read({{"type", "fixed_normal_stress"}, {"gain", 0.3}, {"startup_gain", 10.0}});
+  ASSERT_TRUE(old);
+  const auto* fns = old->get_if<FixedNormalStressSpec>();
+  ASSERT_TRUE(fns);
+  EXPECT_TRUE(fns->paper());
+  EXPECT_EQ(fns->gain, 0.3);
+  EXPECT_EQ(fns->startup_gain, 10.0);
 }
 
 }  // namespace

@@ -11,6 +11,7 @@
 #include "analysis/dataset.hpp"
 #include "campaign/query.hpp"
 #include "campaign/scheduler.hpp"
+#include "campaign/text_table.hpp"
 #include "campaign_support.hpp"
 #include "core/error.hpp"
 
@@ -54,6 +55,17 @@ class CampaignQuery : public ::testing::Test {
 };
 ScratchDir* CampaignQuery::dir_ = nullptr;
 std::string CampaignQuery::db_;
+
+TEST(TextTable, AMeanIsShownToTwoDigitsOfItsErrorAndARoundingResidueIsNoError) {
+  EXPECT_EQ(with_error(0.42113, 0.0032), "0.4211 ± 0.0032");
+  EXPECT_EQ(with_error(1.2345e-5, 3.1e-7), "1.234e-05 ± 3.1e-07");
+  EXPECT_EQ(with_error(0.001, std::nullopt), "0.001");
+  EXPECT_EQ(with_error(0.001, 0.0), "0.001");
+  // The scatter of a constant series (a set shear rate, St at one rate): 1e-16 of it.
+  EXPECT_EQ(with_error(1e-3, 6.7e-20), "0.001");
+  EXPECT_EQ(with_error(0.1, 4.0e-18), "0.1");
+  EXPECT_EQ(with_error(1e-3, 1e-9), "1.0000000e-03 ± 1.0e-09") << "a small but real error keeps its digits";
+}
 
 TEST_F(CampaignQuery, DefaultColumnsListEveryJobWithItsParametersAndResults) {
   const QueryResult r = query({});
