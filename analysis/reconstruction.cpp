@@ -37,7 +37,10 @@ Value interpolate(const Value& a, const Value& b, double t, double sig_t) {
 }  // namespace
 
 namespace {
-// The fixed-normal-stress points grouped by one set value key(p) (equal to 1e-6 relative), kept
+// Two set values (a shear rate, a Sigma_yy) are the same to 1e-6 relative.
+bool same_value(double a, double b) { return std::fabs(a - b) <= 1e-6 * std::max(std::fabs(a), std::fabs(b)); }
+
+// The fixed-normal-stress points grouped by one set value key(p) (same_value), kept
 // in the group's member `value`; each group sorted by `order`, the groups by their value.
 template <class Group, class Key, class Order>
 std::vector<Group> group_fixed_normal_stress(const std::vector<StatePoint>& points, double Group::*value, Key key,
@@ -47,7 +50,7 @@ std::vector<Group> group_fixed_normal_stress(const std::vector<StatePoint>& poin
     if (p.protocol != "fixed_normal_stress") continue;
     const double k = key(p);
     auto it = std::find_if(out.begin(), out.end(),
-                           [&](const Group& g) { return std::fabs(g.*value - k) <= 1e-6 * std::fabs(k); });
+                           [&](const Group& g) { return same_value(g.*value, k); });
     if (it == out.end()) {
       Group g{};
       g.*value = k;
@@ -87,8 +90,6 @@ std::vector<FixedRateLine> fixed_rate_lines(const std::vector<StatePoint>& point
 }
 
 namespace {
-
-bool same_rate(double a, double b) { return std::fabs(a - b) <= 1e-6 * std::max(std::fabs(a), std::fabs(b)); }
 
 // The point where phi, linear between state points a and b in the edge's parameter, equals the
 // target at fraction t of the way: every quantity interpolated at that fraction, the fraction's
@@ -154,7 +155,7 @@ std::vector<FixedVolumeCurve> reconstruct_fixed_volume(const std::vector<FixedSt
       if (!(A.sigma_yy > 0 && B.sigma_yy > 0)) continue;
       for (const StatePoint& a : A.points)
         for (const StatePoint& b : B.points) {
-          if (!(a.set_shear_rate > 0) || !same_rate(a.set_shear_rate, b.set_shear_rate)) continue;
+          if (!(a.set_shear_rate > 0) || !same_value(a.set_shear_rate, b.set_shear_rate)) continue;
           if (!((a.phi.mean - phi) * (b.phi.mean - phi) < 0)) continue;
           double t = 0;
           ReconstructedPoint r = crossing(a, b, phi, t);
@@ -172,7 +173,7 @@ std::vector<FixedVolumeCurve> reconstruct_fixed_volume(const std::vector<FixedSt
       for (AtRate& v : strip) {
         int n = 0;
         for (const auto& other : in_strip)
-          for (const AtRate& w : other) n += same_rate(w.rate, v.rate);
+          for (const AtRate& w : other) n += same_value(w.rate, v.rate);
         v.p.multiple_crossings = n > 1;
       }
     // The contour in order: each curve's crossings, then the strip above it, whose crossings run

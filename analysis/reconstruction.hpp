@@ -7,8 +7,8 @@
 // - along a fixed shear rate that two consecutive curves both sampled, between those curves:
 //   phi piecewise linear in ln(set Sigma_yy). Without these crossings a contour that meets two
 //   curves a decade apart in rate is a straight ln-ln line in between, which misses the
-//   curvature of a flow curve turning from rate independence to a power law (fig1: 20 % at
-//   phi = 0.605, gdot_d = 10^-3); at a sampled rate they use both curves' data there.
+//   curvature of a flow curve turning from rate independence to a power law (docs/analysis.md);
+//   at a sampled rate they use both curves' data there.
 // At either kind, Sigma_xy and mu are interpolated linearly in ln at the same fraction, the
 // measured Sigma_yy linearly in ln. Connecting the crossings in their order along the contour
 // gives Sigma_xy(gdot_d) and Sigma_yy(gdot_d) at fixed phi: curve by curve in Sigma_yy, and

@@ -456,7 +456,7 @@ void add_campaign_commands(CLI::App& app, Action& action) {
   CLI::App* retest = campaign->add_subcommand(
       "retest-drift",
       "test stored summaries written before the calibrated drift test again, from their job directories' time series "
-      "(means and errors are checked and kept; only the trends and the drifting list change)");
+      "(the sample count and means are checked; means and errors are kept; only the trends and the drifting list change)");
   retest->add_option("campaign_or_db", args->path, "campaign JSON file (its jobs only) or SQLite store (every done job)")->required();
   retest->add_option("--db", args->db, "SQLite store of the campaign file (default: its store.path or results/<name>.sqlite)");
   retest->add_flag("--dry-run", args->dry_run, "show what would change; write nothing");

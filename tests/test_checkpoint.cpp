@@ -1,5 +1,6 @@
 // Checkpoint and restart: N steps + checkpoint + N steps equals 2N steps bit for bit; an
-// interrupted run resumed gives the summary of one never stopped; bad checkpoints refused.
+// interrupted run resumed gives the summary of one never stopped; bad checkpoints refused; a
+// run's timeseries.csv read back gives its summary's statistics.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -12,6 +13,7 @@
 #include "core/error.hpp"
 #include "io/checkpoint.hpp"
 #include "run/runner.hpp"
+#include "run/summary.hpp"
 #include "scene/scene.hpp"
 #include "scene/schema_validator.hpp"
 #include "support/systems.hpp"
@@ -113,6 +115,55 @@ TEST(Checkpoint, InterruptedRunResumesToTheSameSummary) {
   const long lines = std::count(std::istreambuf_iterator<char>(ts), {}, '\n');
   EXPECT_EQ(lines, 1 + static_cast<long>(std::llround(straight["strain"].get<double>() / s.run.sample_every_strain)));
   EXPECT_FALSE(std::filesystem::exists(Runner::checkpoint_path(dir)));  // removed when done
+}
+
+TEST(Checkpoint, TheTimeSeriesReadBackGivesTheSummarysStatisticsDryAndWet) {
+  // read_measured_samples inverts the runner's timeseries.csv writer: the steady state computed
+  // from the file equals the run's own to the file's 10 digits, for every quantity (the wet
+  // scene's contact and lubrication parts included), and retest_drift accepts it unchanged.
+  for (const bool wet : {false, true}) {
+    const std::string dir = ::testing::TempDir() + "/grains_readback_" + (wet ? "wet" : "dry");
+    std::filesystem::remove_all(dir);
+    Scene s = packed_scene(200, 0.56, 0.01, 5);
+    if (wet) {
+      Scene::Lubrication l;
+      l.viscosity = 0.5;
+      s.lubrication = l;
+    }
+    s.run.transient_strain = 0.05;
+    s.run.measure_strain = 0.3;
+    s.run.sample_every_strain = 0.005;
+    const nlohmann::json run = Runner(s, RunOptions{dir, 1, false, 0, ""}).run();
+    ASSERT_EQ(run["outcome"], "completed");
+    const std::vector<Sample> samples = read_measured_samples(dir + "/timeseries.csv");
+    ASSERT_EQ(samples.size(), run["samples"].get<std::size_t>());
+    const nlohmann::json again = steady_state_json(samples, s.run.sample_every_strain, wet ? 0.5 : 0.0);
+    int compared = 0;
+    for (const auto& [name, q] : run.items()) {
+      if (!q.is_object() || !q.contains("mean") || !q.contains("stderr") || !q["mean"].is_number()) continue;
+      ASSERT_TRUE(again.contains(name)) << name;
+      const double a = q["mean"].get<double>(), se = std::fabs(q["stderr"].get<double>());
+      // retest_drift's tolerance: the file's digits, and the wet contact part is pair - lubrication.
+      EXPECT_NEAR(again[name]["mean"].get<double>(), a, 1e-6 * (std::fabs(a) + se)) << name << (wet ? " (wet)" : "");
+      if (q.contains("trend")) {
+        EXPECT_EQ(again[name]["trend"]["blocks"], q["trend"]["blocks"]) << name;
+      }
+      ++compared;
+    }
+    EXPECT_GE(compared, wet ? 25 : 20);
+    if (wet) {
+      EXPECT_TRUE(again.contains("lubrication_sigma_xy") && again.contains("contact_sigma_yy"));
+    }
+    // A scene built in code has no JSON document; a run from a scene file records this.
+    nlohmann::json stored = run;
+    stored["scene"]["run"]["sample_every_strain"] = s.run.sample_every_strain;
+    const DriftRetest r = retest_drift(stored, samples);
+    EXPECT_EQ(r.after, r.before) << (wet ? "wet" : "dry");
+    // A cut file is not the run's.
+    const std::vector<Sample> cut(samples.begin(), samples.end() - 1);
+    EXPECT_THROW(retest_drift(stored, cut), InputError);
+    std::filesystem::remove_all(dir);
+  }
 }
 
 TEST(Checkpoint, TheProgressFileCarriesTheRunningEstimatesWithTheirErrors) {

@@ -144,6 +144,11 @@ nlohmann::json steady_state_json(const std::vector<Sample>& measured, double sam
 
 namespace {
 
+static_assert(kDriftFalseAlarm == 0.0027, "kDriftRule states the threshold");
+const char* const kDriftRule =
+    "drifting: Student-t p < 0.0027 (blocks - 2 degrees of freedom, blocks from the detrended series) and the "
+    "fitted change over the window > 2 standard errors of the mean";
+
 std::vector<std::string> split_csv_line(const std::string& line) {
   std::vector<std::string> cells;
   std::string cell;
@@ -243,13 +248,10 @@ std::vector<Sample> read_measured_samples(const std::string& path) {
 }
 
 bool has_calibrated_drift_test(const nlohmann::json& summary) {
-  bool any = false;
-  for (const auto& [name, q] : summary.items()) {
-    if (!q.is_object() || !q.contains("trend")) continue;
-    any = true;
-    if (!q["trend"].is_object() || !q["trend"].contains("p_value")) return false;
-  }
-  return any;
+  // A summary with no trends at all has nothing to retest.
+  for (const auto& [name, q] : summary.items())
+    if (q.is_object() && q.contains("trend") && (!q["trend"].is_object() || !q["trend"].contains("p_value"))) return false;
+  return true;
 }
 
 DriftRetest retest_drift(const nlohmann::json& summary, const std::vector<Sample>& measured) {
@@ -287,8 +289,7 @@ DriftRetest retest_drift(const nlohmann::json& summary, const std::vector<Sample
   r.summary["drifting"] = r.after;
   r.summary["drift_retest"] = {{"code_version", std::string(kGitVersion)},
                                {"previous_drifting", r.before},
-                               {"rule", "Student-t p < " + std::to_string(kDriftFalseAlarm) +
-                                            " with blocks - 2 degrees of freedom, blocks from the detrended series"}};
+                               {"rule", kDriftRule}};
   return r;
 }
 

@@ -34,9 +34,11 @@ nlohmann::json estimate_json(const BlockEstimate& e, double sample_strain);
 nlohmann::json steady_state_json(const std::vector<Sample>& measured, double sample_strain, double viscosity = 0);
 
 // The measured samples of a run's timeseries.csv (the rows with measured = 1), to the file's
-// 10 significant digits: the pair stress, its lubrication part (wet), the kinetic stress, phi,
-// contact numbers, energies, L_y, the shear rate and CPU seconds. Not in the file, so zero:
-// max_overlap_ratio and the kinetic off-diagonal xz, yz. InputError names the file and the row
+// 10 significant digits: what measured_series reads. The file has the pair stress's diagonal,
+// xy, xz and yz (the transposed entries are set equal to them), the lubrication part's xy and yy
+// (wet: contact = pair - lubrication for those two; the other components are all in contact),
+// the kinetic stress's diagonal and xy, phi, contact numbers, energies, L_y, the shear rate and
+// CPU seconds. Not in the file, so zero: max_overlap_ratio. InputError names the file and the row
 // for a missing column, a short row or a value that is not a number.
 std::vector<Sample> read_measured_samples(const std::string& timeseries_csv);
 
@@ -51,7 +53,8 @@ struct DriftRetest {
 };
 DriftRetest retest_drift(const nlohmann::json& summary, const std::vector<Sample>& measured);
 
-// True when every quantity's trend in the summary carries the calibrated test's p_value.
+// True when every quantity's trend in the summary carries the calibrated test's p_value (or it
+// has no trends: nothing to retest).
 bool has_calibrated_drift_test(const nlohmann::json& summary);
 
 }  // namespace grains

@@ -34,9 +34,10 @@ FixedNormalStressSpec fixed_normal_stress(const nlohmann::json& pr, Reading r) {
   field_into(pr, "shear_rate", r, p.shear_rate);
   field_into(pr, "sigma_yy", r, p.sigma_yy);
   field_into(pr, "controller", Reading::Lenient, p.controller);
-  // A stored scene from before the relative controller (1e378e8) has the paper's gains and no
-  // controller field: the paper's law was the only one, so that is what it ran.
-  if (r == Reading::Lenient && !pr.contains("controller") && (pr.contains("gain") || pr.contains("startup_gain")))
+  // A stored scene from before the relative controller has the paper's gains and no controller
+  // field: the paper's law was the only one, so that is what it ran.
+  if (r == Reading::Lenient && pr.value("controller", nlohmann::json()).is_null() &&
+      (pr.contains("gain") || pr.contains("startup_gain")))
     p.controller = "paper";
   const bool paper = p.paper();
   // Each controller has its own gains; the other's are an error, not silently ignored.

@@ -73,7 +73,8 @@ class ProtocolSpec {
   static ProtocolSpec from_json(const nlohmann::json& protocol);
   // From a stored or partial one (campaign/, analysis/): the fields it lacks take their defaults
   // (0 for a rate, phi or set point); none when it names no known protocol. The other
-  // controller's gains are still an error (InputError).
+  // controller's gains are still an error (InputError), except that the paper's gains with no
+  // controller (a scene stored before the relative controller existed) read as controller "paper".
   static std::optional<ProtocolSpec> read(const nlohmann::json& protocol);
   // The fields from_json filled in (the controller's gains), written into the document where it
   // lacks them, so that the scene as run names them (and a job's identity does not change).
