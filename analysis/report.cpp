@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iomanip>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -164,6 +165,17 @@ std::vector<Section> slope_sections(campaign::Store& store, const AnalysisOption
       sl.rows.push_back({Cell::str(set.derivative), Cell::str(set.family), Cell::num(set.family_value), Cell::num(s.x_lo),
                          Cell::num(s.x_hi), Cell::val(s.slope), Cell::flag(s.significant)});
   sl.notes.push_back("significant: |slope| > 2 standard errors");
+  {
+    // Many intervals: some pass 2 sigma with either sign by chance. A slope that is really zero
+    // does so on one side with probability 1 - Phi(2) = 0.0228 (Gaussian errors).
+    std::size_t n = 0;
+    for (const SlopeSet& set : a.sets) n += set.slopes.size();
+    std::ostringstream chance;
+    chance << std::setprecision(2) << "by chance: of these " << n << " intervals, a slope that is really zero passes "
+           << "2 sigma with a given sign on about " << 0.0228 * static_cast<double>(n)
+           << " (one-sided probability 0.0228 each), so a lone significant interval is not by itself a window";
+    sl.notes.push_back(chance.str());
+  }
 
   Section win;
   win.name = "windows";

@@ -319,6 +319,9 @@ TEST(AnalysisCli, ReconstructionMatchesTheDirectRunsAndSlopesHaveTheModelsSigns)
   ASSERT_EQ(cli(dir, {"analyse", db, "--what", "slopes", "--format", "json"}, &out), 0);
   const nlohmann::json s = nlohmann::json::parse(out);
   ASSERT_FALSE(s["slope_identity"]["rows"].empty());
+  // The chance expectation names the number of intervals tested.
+  const std::string chance = "by chance: of these " + std::to_string(s["slopes"]["rows"].size()) + " intervals";
+  EXPECT_NE(s["slopes"]["notes"].dump().find(chance), std::string::npos) << s["slopes"]["notes"].dump();
   for (const auto& r : s["slope_identity"]["rows"]) EXPECT_EQ(r["same_sign"], 1) << r.dump();
   // Everything at once, as tables.
   ASSERT_EQ(cli(dir, {"analyse", db}, &out, &err), 0) << err;
