@@ -93,8 +93,10 @@ namespace {
 
 // The point where phi, linear between state points a and b in the edge's parameter, equals the
 // target at fraction t of the way: every quantity interpolated at that fraction, the fraction's
-// error from the two phi errors. Leaves set_sigma_yy, along and segment to the caller.
-ReconstructedPoint crossing(const StatePoint& a, const StatePoint& b, double phi, double& t) {
+// error from the two phi errors. A positive exact_rate is the rate both ends share (a fixed-rate
+// crossing): it is taken as is, with no error. Leaves set_sigma_yy, along and segment to the caller.
+ReconstructedPoint crossing(const StatePoint& a, const StatePoint& b, double phi, double& t,
+                            double exact_rate = 0) {
   const double dphi = b.phi.mean - a.phi.mean;
   t = (phi - a.phi.mean) / dphi;
   const double sig_t = std::hypot((1 - t) * safe_err(a.phi.stderr_), t * safe_err(b.phi.stderr_)) / std::fabs(dphi);
@@ -102,7 +104,7 @@ ReconstructedPoint crossing(const StatePoint& a, const StatePoint& b, double phi
   const Value ga = a.shear_rate.mean > 0 ? a.shear_rate : Value{a.set_shear_rate, 0};
   const Value gb = b.shear_rate.mean > 0 ? b.shear_rate : Value{b.set_shear_rate, 0};
   ReconstructedPoint r;
-  r.shear_rate = interpolate(ga, gb, t, sig_t);
+  r.shear_rate = exact_rate > 0 ? Value{exact_rate, 0.0} : interpolate(ga, gb, t, sig_t);
   r.sigma_xy = interpolate(a.sigma_xy, b.sigma_xy, t, sig_t);
   r.sigma_yy = interpolate(a.sigma_yy, b.sigma_yy, t, sig_t);
   r.mu = interpolate(a.mu, b.mu, t, sig_t);
@@ -158,10 +160,8 @@ std::vector<FixedVolumeCurve> reconstruct_fixed_volume(const std::vector<FixedSt
           if (!(a.set_shear_rate > 0) || !same_value(a.set_shear_rate, b.set_shear_rate)) continue;
           if (!((a.phi.mean - phi) * (b.phi.mean - phi) < 0)) continue;
           double t = 0;
-          ReconstructedPoint r = crossing(a, b, phi, t);
           // Both ends at the rate these protocols impose: exact, whatever the fraction.
-          r.shear_rate = {a.set_shear_rate, 0.0};
-          r.inertial_number = r.sigma_yy.mean > 0 ? r.shear_rate.mean / std::sqrt(r.sigma_yy.mean) : NAN;
+          ReconstructedPoint r = crossing(a, b, phi, t, a.set_shear_rate);
           r.along = ReconstructedPoint::Along::shear_rate;
           r.set_sigma_yy = std::exp((1 - t) * std::log(A.sigma_yy) + t * std::log(B.sigma_yy));
           r.segment = static_cast<int>(j);
