@@ -201,6 +201,22 @@ CollectReport collect_from_slurm(Store& store, const CampaignSpec& spec, std::os
   if (held.empty()) return rep;
   const auto queue = slurm_queue();  // before any directory is read: a task it lists may still be writing
   const auto runs = store.open_runs();
+  // sacct's final state of a task that left the queue, asked once and only when one did: it says
+  // which of time limit, scancel, node failure or memory ended it ("" without accounting).
+  std::optional<std::optional<std::map<std::pair<long, int>, std::string>>> accounting;
+  auto final_state = [&](const HeldJob& h) -> std::string {
+    if (!accounting) {
+      std::set<long> arrays;
+      for (const HeldJob& x : held) arrays.insert(x.owner.pid);
+      accounting = slurm_accounting(std::vector<long>(arrays.begin(), arrays.end()));
+    }
+    if (!*accounting) return "";
+    const auto a = (*accounting)->find({h.owner.pid, std::atoi(h.owner.start.c_str())});
+    // Not yet final in the database (slurmctld reports to slurmdbd asynchronously): unknown.
+    if (a == (*accounting)->end() || a->second == "RUNNING" || a->second == "PENDING" || a->second == "COMPLETING")
+      return "";
+    return a->second;
+  };
   // Each job's change is its own (nested) transaction; batches of them are committed together,
   // so 10^5 jobs cost a few commits, and a collect that stops half-way loses no job's state.
   // Interruptions (the common case after a time limit or scancel) go in bulk.
@@ -233,11 +249,15 @@ CollectReport collect_from_slurm(Store& store, const CampaignSpec& spec, std::os
     }
     const std::string task = h.owner.host.substr(std::string(kOwnerPrefix).size());
     const std::optional<int> rc = read_exit_status(dir, task);
+    const std::string state = final_state(h);
+    const std::string sacct = state.empty() ? "" : " (sacct: " + state + ")";
     if (!rc) {
       interrupted.push_back({job, h.owner, std::nullopt,
-                             "SLURM task " + task + " ended before this run did (time limit, scancel or node failure)"});
+                             "SLURM task " + task + " ended before this run did" +
+                                 (state.empty() ? " (time limit, scancel or node failure)" : sacct)});
     } else if (grains::exit_code::is_interrupted(*rc)) {
-      interrupted.push_back({job, h.owner, *rc, "SLURM task " + task + " stopped it (time limit or scancel)"});
+      interrupted.push_back({job, h.owner, *rc,
+                             "SLURM task " + task + " stopped it" + (state.empty() ? " (time limit or scancel)" : sacct)});
     } else if (resumed && (*rc == grains::exit_code::checkpoint_refused || *rc == grains::exit_code::bad_input)) {
       std::error_code ignored;
       fs::remove(dir + "/" + job_files::checkpoint, ignored);
@@ -249,7 +269,7 @@ CollectReport collect_from_slurm(Store& store, const CampaignSpec& spec, std::os
       std::string error = *rc > 128 ? "killed by signal " + std::to_string(*rc - 128) + " (exit status " + std::to_string(*rc) + ")"
                                     : "exit code " + std::to_string(*rc);
       if (*rc == 0) error += ", but its results cannot be used: " + why;
-      error += " (SLURM task " + task + ")";
+      error += " (SLURM task " + task + (state.empty() ? "" : ", sacct: " + state) + ")";
       const std::string tail = log_tail(dir + "/" + job_files::stderr_log);
       if (!tail.empty()) error += "\n" + tail;
       store.finish_failed(job, h.owner, *rc, error);

@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
 # Installs what grains needs from Debian packages (when missing) and builds it (Release).
 # Usage: scripts/setup.sh [build-dir]     (default: build)
-#        scripts/setup.sh --slurm [build-dir]   (also SLURM and munge, for scripts/slurm_test.sh)
+#        scripts/setup.sh --slurm [build-dir]   (also SLURM, munge, slurmdbd and MariaDB, for
+#                                               scripts/slurm_test.sh)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PACKAGES="build-essential cmake libeigen3-dev nlohmann-json3-dev libsqlite3-dev sqlite3 libssl-dev libgtest-dev libcli11-dev libvalijson-dev gnuplot-nox xz-utils"
 if [ "${1:-}" = "--slurm" ]; then
-  PACKAGES="$PACKAGES slurm-wlm munge"
+  PACKAGES="$PACKAGES slurm-wlm munge slurmdbd mariadb-server"
   shift
 fi
 BUILD_DIR=${1:-build}

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # End-to-end check of `grains campaign submit --slurm` / `collect` against a real SLURM: starts
-# munged, slurmctld and slurmd on this machine (one node, 2 CPUs, private configuration), runs a
-# small campaign locally, submits the same campaign as a job array, scancels one task while its
-# run is going, collects, submits again (only what is unfinished; the cancelled run resumes from
+# munged, slurmctld and slurmd on this machine (one node, 2 CPUs, private configuration), with job
+# accounting (a private MariaDB and slurmdbd) as production clusters keep it, runs a small campaign
+# locally, submits the same campaign as a job array, scancels one task while its run is going,
+# checks that `campaign status` reports sacct's final states of the ended tasks, collects, submits again (only what is unfinished; the cancelled run resumes from
 # its checkpoint), collects, and checks that the store holds exactly the local results, bit for
 # bit, with PRAGMA integrity_check clean. Then a campaign whose run fails: the failure is
 # recorded with its error and attempt count. Stops the daemons it started. Fails (never skips)
@@ -29,7 +30,7 @@ trap cleanup EXIT
 fail() { echo "[slurm-test] FAIL: $*" >&2; exit 1; }
 step() { echo "[slurm-test] $*"; }
 
-slurm_local_start "$W/slurm" || fail "the local SLURM did not start (reason above)"
+SLURM_LOCAL_ACCOUNTING=1 slurm_local_start "$W/slurm" || fail "the local SLURM did not start (reason above)"
 
 cat > "$W/campaign.json" <<'EOF'
 {
@@ -93,11 +94,26 @@ scancel "${array}_${victim}"
 step "cancelled task ${array}_${victim} during job ${victim_job:0:12}"
 wait_queue_empty
 
+step "campaign status: sacct's final states of the ended, uncollected tasks"
+# The cancelled task held 2 jobs, the other two tasks 4; slurmctld reports to slurmdbd
+# asynchronously, so a task may read "ended, not collected" for a moment.
+for _ in $(seq 1 60); do
+  status_out=$("$GRAINS" campaign status "$C" --db "$CLUSTER")
+  echo "$status_out" | grep -q "ended, not collected" || break
+  sleep 0.5
+done
+echo "$status_out" | grep "on SLURM:"
+echo "$status_out" | grep -q "on SLURM: 2 CANCELLED, not collected, 4 COMPLETED, not collected" \
+  || { echo "$status_out"; fail "campaign status should show sacct's CANCELLED (2 jobs) and COMPLETED (4 jobs)"; }
+
 step "collect"
 "$GRAINS" campaign collect "$C" --db "$CLUSTER"
 [ "$(sqlite3 "$CLUSTER" "SELECT state FROM jobs WHERE job_id = '$victim_job'")" = pending ] \
   || fail "the cancelled job should be pending (to resume), not $(sqlite3 "$CLUSTER" "SELECT state FROM jobs WHERE job_id = '$victim_job'")"
 [ -f "$W/cluster/store.jobs/$victim_job/checkpoint.bin" ] || fail "the cancelled job's checkpoint is gone"
+note=$(sqlite3 "$CLUSTER" "SELECT error FROM job_runs WHERE job_id = '$victim_job' AND outcome = 'interrupted'")
+echo "  its run's note: $note"
+echo "$note" | grep -q "sacct: CANCELLED" || fail "the interrupted run's note should give sacct's state CANCELLED: $note"
 n_done=$(done_jobs "$CLUSTER")
 [ "$n_done" -lt 6 ] || fail "all 6 jobs done although one task was cancelled"
 again=$("$GRAINS" campaign collect "$C" --db "$CLUSTER")

@@ -2,7 +2,11 @@
 # configuration in a private directory. Source it, then
 #   slurm_local_start DIR     (exports SLURM_CONF; fails with the daemons' own log lines)
 #   slurm_local_stop          (stops exactly the daemons slurm_local_start started)
-# Needs root (slurmd runs jobs as their user) and Debian's slurm-wlm and munge.
+# With SLURM_LOCAL_ACCOUNTING=1 it also keeps job accounting, as production clusters do, so that
+# sacct answers: a private MariaDB (its own data directory, socket and port on 127.0.0.1) and
+# slurmdbd, with the cluster registered before slurmctld starts.
+# Needs root (slurmd runs jobs as their user) and Debian's slurm-wlm and munge; accounting also
+# needs slurmdbd and mariadb-server (scripts/setup.sh --slurm installs all of them).
 
 slurm_local_fail() {
   echo "[slurm] cannot start the local SLURM: $*" >&2
@@ -25,8 +29,11 @@ slurm_local_wait_pid() {  # FILE SECONDS: wait for a daemon's pid file and its p
 slurm_local_start() {
   SLURM_LOCAL_DIR=$(realpath -m "$1")
   [ "$(id -u)" -eq 0 ] || { echo "[slurm] the local SLURM needs root (slurmd starts jobs as their user)" >&2; return 1; }
-  for b in munged slurmctld slurmd sbatch squeue scontrol; do
-    command -v "$b" > /dev/null || { echo "[slurm] $b not found: install slurm-wlm and munge (scripts/setup.sh --slurm)" >&2; return 1; }
+  local accounting=${SLURM_LOCAL_ACCOUNTING:-0} b
+  local needed="munged slurmctld slurmd sbatch squeue scontrol"
+  [ "$accounting" = 1 ] && needed="$needed slurmdbd sacctmgr sacct mariadbd mariadb-install-db mariadb"
+  for b in $needed; do
+    command -v "$b" > /dev/null || { echo "[slurm] $b not found: install slurm-wlm, munge, slurmdbd and mariadb-server (scripts/setup.sh --slurm)" >&2; return 1; }
   done
   mkdir -p "$SLURM_LOCAL_DIR"/{state,spool,log,run,munge}
   chmod 755 "$SLURM_LOCAL_DIR"
@@ -47,8 +54,17 @@ slurm_local_start() {
     || { cat "$SLURM_LOCAL_DIR/munge/munged.log" >&2 2>/dev/null; slurm_local_fail "munged did not start"; return 1; }
   slurm_local_wait_pid "$SLURM_LOCAL_DIR/munge/munged.pid" 10 || { slurm_local_fail "munged did not write its pid file"; return 1; }
 
-  # Ports of our own, so a SLURM already on the machine is not disturbed.
+  # Ports of our own, so a SLURM already on the machine is not disturbed: slurmctld, slurmd, and
+  # with accounting slurmdbd and MariaDB.
   local port=${SLURM_LOCAL_PORT:-$(( 20000 + RANDOM % 20000 ))}
+  local accounting_conf="AccountingStorageType=accounting_storage/none"
+  if [ "$accounting" = 1 ]; then
+    slurm_local_start_accounting "$host" "$(( port + 2 ))" "$(( port + 3 ))" "$sock" || return 1
+    accounting_conf="AccountingStorageType=accounting_storage/slurmdbd
+AccountingStorageHost=$host
+AccountingStoragePort=$(( port + 2 ))
+AccountingStoragePass=$sock"   # for slurmdbd, the munge socket to use
+  fi
   cat > "$SLURM_LOCAL_DIR/slurm.conf" <<EOF
 ClusterName=grainstest
 SlurmctldHost=$host
@@ -68,7 +84,7 @@ SlurmdLogFile=$SLURM_LOCAL_DIR/log/slurmd.log
 ProctrackType=proctrack/linuxproc
 TaskPlugin=task/none
 JobAcctGatherType=jobacct_gather/none
-AccountingStorageType=accounting_storage/none
+$accounting_conf
 JobCompType=jobcomp/none
 MpiDefault=none
 SchedulerType=sched/backfill
@@ -83,6 +99,10 @@ NodeName=$host CPUs=$cpus State=UNKNOWN
 PartitionName=test Nodes=$host Default=YES MaxTime=INFINITE State=UP
 EOF
   export SLURM_CONF="$SLURM_LOCAL_DIR/slurm.conf"
+  if [ "$accounting" = 1 ]; then
+    sacctmgr -i add cluster grainstest > "$SLURM_LOCAL_DIR/log/sacctmgr.log" 2>&1 \
+      || { cat "$SLURM_LOCAL_DIR/log/sacctmgr.log" >&2; slurm_local_fail "sacctmgr could not register the cluster"; return 1; }
+  fi
   slurmctld -f "$SLURM_CONF" -c || { slurm_local_fail "slurmctld exited"; return 1; }
   slurm_local_wait_pid "$SLURM_LOCAL_DIR/run/slurmctld.pid" 20 || { slurm_local_fail "slurmctld is not running"; return 1; }
   slurmd -f "$SLURM_CONF" || { slurm_local_fail "slurmd exited"; return 1; }
@@ -97,10 +117,55 @@ EOF
   return 1
 }
 
+# MariaDB and slurmdbd for slurm_local_start (HOST DBD_PORT DB_PORT MUNGE_SOCKET). slurmdbd reads
+# slurmdbd.conf from the directory of SLURM_CONF.
+slurm_local_start_accounting() {
+  local host=$1 dbd_port=$2 db_port=$3 sock=$4 db="$SLURM_LOCAL_DIR/mariadb"
+  mkdir -p "$db/data" "$db/run"
+  chown -R mysql:mysql "$db"
+  mariadb-install-db --no-defaults --user=mysql --datadir="$db/data" --auth-root-authentication-method=socket \
+    --skip-test-db > "$SLURM_LOCAL_DIR/log/mariadb-install.log" 2>&1 \
+    || { cat "$SLURM_LOCAL_DIR/log/mariadb-install.log" >&2; slurm_local_fail "mariadb-install-db failed"; return 1; }
+  mariadbd --no-defaults --user=mysql --datadir="$db/data" --socket="$db/run/mysqld.sock" --port="$db_port" \
+    --bind-address=127.0.0.1 --skip-name-resolve --pid-file="$db/run/mysqld.pid" \
+    --log-error="$SLURM_LOCAL_DIR/log/mariadb.log" --innodb-buffer-pool-size=32M > /dev/null 2>&1 &
+  slurm_local_wait_pid "$db/run/mysqld.pid" 30 || { slurm_local_fail "MariaDB did not start"; return 1; }
+  local i
+  for i in $(seq 1 300); do [ -S "$db/run/mysqld.sock" ] && break; sleep 0.1; done
+  mariadb --no-defaults --socket="$db/run/mysqld.sock" -u root -e \
+    "CREATE USER 'slurm'@'127.0.0.1' IDENTIFIED BY 'grainstest'; GRANT ALL ON slurm_acct_db.* TO 'slurm'@'127.0.0.1';" \
+    || { slurm_local_fail "could not create MariaDB's slurm user"; return 1; }
+  cat > "$SLURM_LOCAL_DIR/slurmdbd.conf" <<EOF
+AuthType=auth/munge
+AuthInfo=socket=$sock
+DbdHost=$host
+DbdPort=$dbd_port
+SlurmUser=root
+StorageType=accounting_storage/mysql
+StorageHost=127.0.0.1
+StoragePort=$db_port
+StorageUser=slurm
+StoragePass=grainstest
+StorageLoc=slurm_acct_db
+PidFile=$SLURM_LOCAL_DIR/run/slurmdbd.pid
+LogFile=$SLURM_LOCAL_DIR/log/slurmdbd.log
+EOF
+  chmod 600 "$SLURM_LOCAL_DIR/slurmdbd.conf"
+  SLURM_CONF="$SLURM_LOCAL_DIR/slurm.conf" slurmdbd || { slurm_local_fail "slurmdbd exited"; return 1; }
+  slurm_local_wait_pid "$SLURM_LOCAL_DIR/run/slurmdbd.pid" 30 || { slurm_local_fail "slurmdbd is not running"; return 1; }
+  # Ready once it listens (it creates its tables first).
+  for i in $(seq 1 300); do
+    (exec 3<> "/dev/tcp/$host/$dbd_port") 2> /dev/null && return 0
+    sleep 0.1
+  done
+  slurm_local_fail "slurmdbd does not listen on port $dbd_port"
+  return 1
+}
+
 slurm_local_stop() {
   [ -n "${SLURM_LOCAL_DIR:-}" ] || return 0
   local f pid
-  for f in run/slurmd.pid run/slurmctld.pid munge/munged.pid; do
+  for f in run/slurmd.pid run/slurmctld.pid run/slurmdbd.pid mariadb/run/mysqld.pid munge/munged.pid; do
     [ -s "$SLURM_LOCAL_DIR/$f" ] || continue
     pid=$(cat "$SLURM_LOCAL_DIR/$f")
     kill -TERM "$pid" 2>/dev/null || continue
