@@ -18,7 +18,7 @@ struct BistabilityOptions {
   std::string quantity = "sigma_xy";                 // a time-series column
   std::vector<std::string> protocols = {"fixed_volume"};  // whose state points; empty: all
   PeakOptions peaks;
-  int histogram_bins = 0;                            // 0: Freedman-Diaconis
+  int histogram_bins = 0;                            // 0: chosen from the data (make_histogram)
   // Only the state points this accepts (empty: all), chosen before any series is read.
   std::function<bool(const StatePoint&)> include;
 };

@@ -114,13 +114,6 @@ MixtureFit em_two(const std::vector<double>& x, std::vector<GaussianComponent> c
   return f;
 }
 
-double quantile(std::vector<double> sorted_copy, double q) {
-  const double pos = q * (sorted_copy.size() - 1);
-  const std::size_t k = static_cast<std::size_t>(pos);
-  const double t = pos - k;
-  return k + 1 < sorted_copy.size() ? (1 - t) * sorted_copy[k] + t * sorted_copy[k + 1] : sorted_copy[k];
-}
-
 }  // namespace
 
 double MixtureFit::density(double x) const {
@@ -300,17 +293,41 @@ PeakAnalysis analyse_peaks(const std::vector<double>& x, const PeakOptions& o) {
   return a;
 }
 
+namespace {
+// Shimazaki and Shinomoto (Neural Comput. 19, 1503, 2007): the bin count whose histogram
+// minimises the estimated mean integrated squared error against the underlying density, cost
+// (2 k - v) / w^2 for mean count k and (biased) count variance v at width w. Unlike
+// Freedman-Diaconis, whose width scales with the interquartile range, it does not merge two
+// narrow peaks far apart into a few wide bins. s: sorted samples, hi > lo.
+int optimal_bin_count(const std::vector<double>& s, double lo, double hi, int min_bins, int max_bins) {
+  int best = min_bins;
+  double best_cost = std::numeric_limits<double>::infinity();
+  std::vector<long> counts;
+  for (int n = min_bins; n <= max_bins; ++n) {
+    const double w = (hi - lo) / n;
+    counts.assign(n, 0);
+    for (double v : s) ++counts[std::clamp(static_cast<int>((v - lo) / w), 0, n - 1)];
+    double mean = 0, var = 0;
+    for (long c : counts) mean += c;
+    mean /= n;
+    for (long c : counts) var += (c - mean) * (c - mean);
+    var /= n;
+    const double cost = (2 * mean - var) / (w * w);
+    if (cost < best_cost) {
+      best_cost = cost;
+      best = n;
+    }
+  }
+  return best;
+}
+}  // namespace
+
 Histogram make_histogram(const std::vector<double>& x, int bins) {
   if (x.empty()) throw std::invalid_argument("make_histogram: no samples");
   std::vector<double> s = x;
   std::sort(s.begin(), s.end());
   const double lo = s.front(), hi = s.back();
-  if (bins <= 0) {
-    const double iqr = quantile(s, 0.75) - quantile(s, 0.25);
-    const double width = 2.0 * iqr / std::cbrt(static_cast<double>(s.size()));
-    bins = width > 0 ? static_cast<int>(std::ceil((hi - lo) / width)) : 10;
-    bins = std::clamp(bins, 10, 100);
-  }
+  if (bins <= 0) bins = hi > lo ? optimal_bin_count(s, lo, hi, 10, 100) : 10;
   Histogram h;
   const double span = hi > lo ? hi - lo : std::max(1e-300, std::fabs(lo) * 1e-9 + 1e-300);
   const double w = span / bins;

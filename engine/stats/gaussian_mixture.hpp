@@ -78,7 +78,8 @@ struct Histogram {
   std::vector<long> counts;
   std::vector<double> density;  // counts / (n * width): comparable to a fitted density
 };
-// bins <= 0: Freedman-Diaconis width, clamped to 10 ... 100 bins.
+// bins <= 0: the count of 10 ... 100 that minimises the estimated integrated squared error
+// (Shimazaki-Shinomoto), which also resolves two narrow peaks far apart.
 Histogram make_histogram(const std::vector<double>& x, int bins = 0);
 
 }  // namespace grains

@@ -196,3 +196,32 @@ TEST(GaussianMixture, HistogramCountsAndDensity) {
   EXPECT_GE(h.counts.size(), 10u);
   EXPECT_EQ(make_histogram(x, 7).counts.size(), 7u);
 }
+
+// Two narrow peaks three decades apart, as log10 Sigma_xy of a bistable run is: the chosen bins
+// resolve each peak (a Freedman-Diaconis width, 2 IQR / n^(1/3), spans the gap and puts each
+// peak in one or two bins), and the histogram's mean and variance follow the sample's.
+TEST(GaussianMixture, HistogramResolvesTwoNarrowPeaksFarApart) {
+  std::vector<double> x = gaussian_sample(600, -6.0, 0.15, 5);
+  const std::vector<double> b = gaussian_sample(400, -3.2, 0.1, 6);
+  x.insert(x.end(), b.begin(), b.end());
+  const Histogram h = make_histogram(x);
+  std::vector<double> s = x;
+  std::sort(s.begin(), s.end());
+  const double fd = 2 * (s[749] - s[249]) / std::cbrt(1000.0);
+  ASSERT_GT(fd, 0.3);  // the Freedman-Diaconis width here: wider than either peak
+  int in_low = 0, in_high = 0;
+  double mean = 0, second = 0;
+  for (std::size_t k = 0; k < h.counts.size(); ++k) {
+    const double c = 0.5 * (h.edges[k] + h.edges[k + 1]);
+    if (h.counts[k] >= 10) ++(c < -4.6 ? in_low : in_high);
+    mean += h.counts[k] * c / 1000.0;
+    second += h.counts[k] * c * c / 1000.0;
+  }
+  EXPECT_GE(in_low, 4);
+  EXPECT_GE(in_high, 3);
+  const double width = h.edges[1] - h.edges[0];
+  EXPECT_LT(width, 0.1);
+  EXPECT_NEAR(mean, 0.6 * -6.0 + 0.4 * -3.2, 0.02);
+  const double var = second - mean * mean, expected = 0.6 * 0.15 * 0.15 + 0.4 * 0.01 + 0.24 * 2.8 * 2.8;
+  EXPECT_NEAR(var, expected, 0.05 * expected);
+}
