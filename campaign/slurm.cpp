@@ -167,6 +167,15 @@ std::map<std::pair<long, int>, std::string> slurm_queue() {
   return out;
 }
 
+std::string slurm_state_cause(const std::string& state) {
+  static const std::map<std::string, std::string> causes = {
+      {"CANCELLED", "scancel"},       {"TIMEOUT", "time limit"},       {"DEADLINE", "deadline"},
+      {"PREEMPTED", "preemption"},    {"NODE_FAIL", "node failure"},   {"BOOT_FAIL", "node failure"},
+      {"OUT_OF_MEMORY", "memory limit"}};
+  const auto c = causes.find(state);
+  return c == causes.end() ? "" : c->second;
+}
+
 std::optional<std::map<std::pair<long, int>, std::string>> slurm_accounting(const std::vector<long>& ids) {
   if (ids.empty()) return std::map<std::pair<long, int>, std::string>{};
   std::string list;
@@ -249,15 +258,21 @@ CollectReport collect_from_slurm(Store& store, const CampaignSpec& spec, std::os
     }
     const std::string task = h.owner.host.substr(std::string(kOwnerPrefix).size());
     const std::optional<int> rc = read_exit_status(dir, task);
+    // What stopped a run, from sacct where it says: a task that passed the time-limit signal on
+    // and then ended by itself reads COMPLETED, which names no cause.
     const std::string state = final_state(h);
-    const std::string sacct = state.empty() ? "" : " (sacct: " + state + ")";
+    const std::string cause = slurm_state_cause(state);
+    const std::string known = cause.empty() ? "" : cause + "; sacct: " + state;
     if (!rc) {
       interrupted.push_back({job, h.owner, std::nullopt,
-                             "SLURM task " + task + " ended before this run did" +
-                                 (state.empty() ? " (time limit, scancel or node failure)" : sacct)});
+                             "SLURM task " + task + " ended before this run did (" +
+                                 (!known.empty()   ? known
+                                  : state.empty() ? "time limit, scancel or node failure"
+                                                  : "sacct: " + state) +
+                                 ")"});
     } else if (grains::exit_code::is_interrupted(*rc)) {
       interrupted.push_back({job, h.owner, *rc,
-                             "SLURM task " + task + " stopped it" + (state.empty() ? " (time limit or scancel)" : sacct)});
+                             "SLURM task " + task + " stopped it (" + (known.empty() ? "time limit or scancel" : known) + ")"});
     } else if (resumed && (*rc == grains::exit_code::checkpoint_refused || *rc == grains::exit_code::bad_input)) {
       std::error_code ignored;
       fs::remove(dir + "/" + job_files::checkpoint, ignored);

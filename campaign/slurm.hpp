@@ -66,6 +66,9 @@ CollectReport collect_from_slurm(Store& store, const CampaignSpec& spec, std::os
 // squeue's states of this user's array tasks: (array job id, task) -> PENDING, RUNNING, ...
 // Throws std::runtime_error with squeue's message when it cannot answer.
 std::map<std::pair<long, int>, std::string> slurm_queue();
+// What a final sacct state says stopped a task ("CANCELLED": "scancel", "TIMEOUT": "time
+// limit", ...); "" for states that name no cause (COMPLETED, FAILED) or are not final.
+std::string slurm_state_cause(const std::string& state);
 // sacct's final states of the given array jobs' tasks, or nullopt when accounting is off.
 std::optional<std::map<std::pair<long, int>, std::string>> slurm_accounting(const std::vector<long>& array_job_ids);
 

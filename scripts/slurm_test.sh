@@ -113,7 +113,7 @@ step "collect"
 [ -f "$W/cluster/store.jobs/$victim_job/checkpoint.bin" ] || fail "the cancelled job's checkpoint is gone"
 note=$(sqlite3 "$CLUSTER" "SELECT error FROM job_runs WHERE job_id = '$victim_job' AND outcome = 'interrupted'")
 echo "  its run's note: $note"
-echo "$note" | grep -q "sacct: CANCELLED" || fail "the interrupted run's note should give sacct's state CANCELLED: $note"
+echo "$note" | grep -q "scancel; sacct: CANCELLED" || fail "the interrupted run's note should name scancel from sacct's CANCELLED: $note"
 n_done=$(done_jobs "$CLUSTER")
 [ "$n_done" -lt 6 ] || fail "all 6 jobs done although one task was cancelled"
 again=$("$GRAINS" campaign collect "$C" --db "$CLUSTER")

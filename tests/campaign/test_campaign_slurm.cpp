@@ -57,6 +57,20 @@ TEST(SlurmSubmit, OwnersNameTheirArrayTask) {
   EXPECT_EQ(liveness(o), Liveness::Unknown);  // a local campaign run leaves it alone
 }
 
+// The causes collect writes into an interrupted run's note (the end-to-end check,
+// scripts/slurm_test.sh, sees "scancel; sacct: CANCELLED" from a real slurmdbd).
+TEST(SlurmCollect, FinalAccountingStatesNameTheirCauseAndOthersNone) {
+  EXPECT_EQ(slurm_state_cause("CANCELLED"), "scancel");
+  EXPECT_EQ(slurm_state_cause("TIMEOUT"), "time limit");
+  EXPECT_EQ(slurm_state_cause("NODE_FAIL"), "node failure");
+  EXPECT_EQ(slurm_state_cause("OUT_OF_MEMORY"), "memory limit");
+  EXPECT_EQ(slurm_state_cause("PREEMPTED"), "preemption");
+  // A task that passed the time-limit signal on and ended by itself, a failed run, no accounting.
+  EXPECT_EQ(slurm_state_cause("COMPLETED"), "");
+  EXPECT_EQ(slurm_state_cause("FAILED"), "");
+  EXPECT_EQ(slurm_state_cause(""), "");
+}
+
 TEST(SlurmSubmit, ClaimsForASubmissionAreAllOrNothing) {
   ScratchDir dir("slurm");
   Store store(dir.path("c.sqlite"), Store::Access::Write);
