@@ -381,7 +381,11 @@ void plot_histogram_panel(Figure& f, const std::string& name, const Histogram& h
   for (double m : marks)
     if (std::isfinite(m) && (!log_x || m > 0))
       s << "set arrow " << id++ << " from " << num(at(m)) << ", graph 0 to " << num(at(m)) << ", graph 1 nohead lc rgb 'black' dt 2 lw 2\n";
-  s << "set samples 400\nplot " << file << " using 1:2 with boxes lc rgb '#7f9fbf' title 'histogram', " << one
+  // The y range follows the bars: a narrow fitted component (a state near Sigma_xy = 0 on a linear
+  // axis) peaks far above them and is clipped, rather than flattening the histogram.
+  const double top = h.density.empty() ? 0.0 : *std::max_element(h.density.begin(), h.density.end());
+  s << "set samples 400\nplot []" << (top > 0 ? "[0:" + num(1.25 * top) + "]" : std::string("[]")) << " " << file
+    << " using 1:2 with boxes lc rgb '#7f9fbf' title 'histogram', " << one
     << " with lines lw 2 dt 2 lc rgb '#ff7f0e' title '1 Gaussian" << (a.chosen_components == 1 ? " (chosen)" : "") << "', " << two
     << " with lines lw 2 lc rgb '#d62728' title '2 Gaussians" << (a.chosen_components == 2 ? " (chosen)" : "") << "'\n";
 }
