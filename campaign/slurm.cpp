@@ -167,6 +167,10 @@ std::map<std::pair<long, int>, std::string> slurm_queue() {
   return out;
 }
 
+bool slurm_state_final(const std::string& state) {
+  return !state.empty() && state != "RUNNING" && state != "PENDING" && state != "COMPLETING";
+}
+
 std::string slurm_state_cause(const std::string& state) {
   static const std::map<std::string, std::string> causes = {
       {"CANCELLED", "scancel"},       {"TIMEOUT", "time limit"},       {"DEADLINE", "deadline"},
@@ -212,19 +216,18 @@ CollectReport collect_from_slurm(Store& store, const CampaignSpec& spec, std::os
   const auto runs = store.open_runs();
   // sacct's final state of a task that left the queue, asked once and only when one did: it says
   // which of time limit, scancel, node failure or memory ended it ("" without accounting).
-  std::optional<std::optional<std::map<std::pair<long, int>, std::string>>> accounting;
+  bool asked = false;
+  std::optional<std::map<std::pair<long, int>, std::string>> accounting;
   auto final_state = [&](const HeldJob& h) -> std::string {
-    if (!accounting) {
+    if (!asked) {
+      asked = true;
       std::set<long> arrays;
       for (const HeldJob& x : held) arrays.insert(x.owner.pid);
       accounting = slurm_accounting(std::vector<long>(arrays.begin(), arrays.end()));
     }
-    if (!*accounting) return "";
-    const auto a = (*accounting)->find({h.owner.pid, std::atoi(h.owner.start.c_str())});
-    // Not yet final in the database (slurmctld reports to slurmdbd asynchronously): unknown.
-    if (a == (*accounting)->end() || a->second == "RUNNING" || a->second == "PENDING" || a->second == "COMPLETING")
-      return "";
-    return a->second;
+    if (!accounting) return "";
+    const auto a = accounting->find({h.owner.pid, std::atoi(h.owner.start.c_str())});
+    return a != accounting->end() && slurm_state_final(a->second) ? a->second : "";
   };
   // Each job's change is its own (nested) transaction; batches of them are committed together,
   // so 10^5 jobs cost a few commits, and a collect that stops half-way loses no job's state.
@@ -268,11 +271,15 @@ CollectReport collect_from_slurm(Store& store, const CampaignSpec& spec, std::os
                              "SLURM task " + task + " ended before this run did (" +
                                  (!known.empty()   ? known
                                   : state.empty() ? "time limit, scancel or node failure"
-                                                  : "sacct: " + state) +
+                                                  : "time limit, scancel or node failure; sacct: " + state) +
                                  ")"});
     } else if (grains::exit_code::is_interrupted(*rc)) {
       interrupted.push_back({job, h.owner, *rc,
-                             "SLURM task " + task + " stopped it (" + (known.empty() ? "time limit or scancel" : known) + ")"});
+                             "SLURM task " + task + " stopped it (" +
+                                 (!known.empty()   ? known
+                                  : state.empty() ? "time limit or scancel"
+                                                  : "time limit or scancel; sacct: " + state) +
+                                 ")"});
     } else if (resumed && (*rc == grains::exit_code::checkpoint_refused || *rc == grains::exit_code::bad_input)) {
       std::error_code ignored;
       fs::remove(dir + "/" + job_files::checkpoint, ignored);
@@ -284,7 +291,8 @@ CollectReport collect_from_slurm(Store& store, const CampaignSpec& spec, std::os
       std::string error = *rc > 128 ? "killed by signal " + std::to_string(*rc - 128) + " (exit status " + std::to_string(*rc) + ")"
                                     : "exit code " + std::to_string(*rc);
       if (*rc == 0) error += ", but its results cannot be used: " + why;
-      error += " (SLURM task " + task + (state.empty() ? "" : ", sacct: " + state) + ")";
+      // The batch script itself ends with status 0, so only a state with a cause says more.
+      error += " (SLURM task " + task + (known.empty() ? "" : ", " + known) + ")";
       const std::string tail = log_tail(dir + "/" + job_files::stderr_log);
       if (!tail.empty()) error += "\n" + tail;
       store.finish_failed(job, h.owner, *rc, error);

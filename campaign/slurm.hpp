@@ -66,6 +66,9 @@ CollectReport collect_from_slurm(Store& store, const CampaignSpec& spec, std::os
 // squeue's states of this user's array tasks: (array job id, task) -> PENDING, RUNNING, ...
 // Throws std::runtime_error with squeue's message when it cannot answer.
 std::map<std::pair<long, int>, std::string> slurm_queue();
+// Whether an sacct state is final: RUNNING, PENDING, COMPLETING (and "") are not; slurmctld
+// reports to slurmdbd asynchronously, so a task that left the queue may read RUNNING a moment.
+bool slurm_state_final(const std::string& state);
 // What a final sacct state says stopped a task ("CANCELLED": "scancel", "TIMEOUT": "time
 // limit", ...); "" for states that name no cause (COMPLETED, FAILED) or are not final.
 std::string slurm_state_cause(const std::string& state);

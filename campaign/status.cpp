@@ -93,7 +93,7 @@ std::string status_report(Store& store, const std::optional<CampaignSpec>& spec,
     }
     if (accounting) {
       const auto a = accounting->find(key);
-      if (a != accounting->end()) return a->second + ", not collected";
+      if (a != accounting->end() && slurm_state_final(a->second)) return a->second + ", not collected";
     }
     return queue ? "ended, not collected" : "squeue unavailable";
   };

@@ -22,7 +22,18 @@ if [ -n "$missing" ]; then
   [ "$(id -u)" -ne 0 ] && SUDO="sudo"
   export DEBIAN_FRONTEND=noninteractive
   $SUDO apt-get update -qq
-  $SUDO apt-get install -y -qq $missing
+  # No service may start from its package's scripts (mariadb-server, slurmdbd, munge): the tests
+  # start their own private daemons and stop what they started. Debian's policy-rc.d hook does
+  # that where the machine has none.
+  policy=""
+  if [ ! -e /usr/sbin/policy-rc.d ]; then
+    policy=/usr/sbin/policy-rc.d
+    printf '#!/bin/sh\nexit 101\n' | $SUDO tee "$policy" > /dev/null && $SUDO chmod 755 "$policy"
+  fi
+  rc=0
+  $SUDO apt-get install -y -qq $missing || rc=$?
+  if [ -n "$policy" ]; then $SUDO rm -f "$policy"; fi
+  [ $rc = 0 ] || exit $rc
 fi
 
 echo "[setup] building in $BUILD_DIR"

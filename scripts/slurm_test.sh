@@ -97,13 +97,14 @@ wait_queue_empty
 step "campaign status: sacct's final states of the ended, uncollected tasks"
 # The cancelled task held 2 jobs, the other two tasks 4; slurmctld reports to slurmdbd
 # asynchronously, so a task may read "ended, not collected" for a moment.
+expected="on SLURM: 2 CANCELLED, not collected, 4 COMPLETED, not collected"
 for _ in $(seq 1 60); do
   status_out=$("$GRAINS" campaign status "$C" --db "$CLUSTER")
-  echo "$status_out" | grep -q "ended, not collected" || break
+  echo "$status_out" | grep -q "$expected" && break
   sleep 0.5
 done
-echo "$status_out" | grep "on SLURM:"
-echo "$status_out" | grep -q "on SLURM: 2 CANCELLED, not collected, 4 COMPLETED, not collected" \
+echo "$status_out" | grep "on SLURM:" || true
+echo "$status_out" | grep -q "$expected" \
   || { echo "$status_out"; fail "campaign status should show sacct's CANCELLED (2 jobs) and COMPLETED (4 jobs)"; }
 
 step "collect"

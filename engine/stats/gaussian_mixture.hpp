@@ -79,7 +79,10 @@ struct Histogram {
   std::vector<double> density;  // counts / (n * width): comparable to a fitted density
 };
 // bins <= 0: the count of 10 ... 100 that minimises the estimated integrated squared error
-// (Shimazaki-Shinomoto), which also resolves two narrow peaks far apart.
+// (Shimazaki-Shinomoto), which also resolves two narrow peaks far apart. The estimate takes the
+// samples as independent: a display choice. For a correlated series it resolves finer than
+// n / g effective samples support (at g ~ 50, the bistable runs', it would pick 10 bins); the
+// fits and the choice between one and two peaks account for g (analyse_peaks).
 Histogram make_histogram(const std::vector<double>& x, int bins = 0);
 
 }  // namespace grains

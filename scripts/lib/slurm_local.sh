@@ -126,12 +126,21 @@ slurm_local_start_accounting() {
   mariadb-install-db --no-defaults --user=mysql --datadir="$db/data" --auth-root-authentication-method=socket \
     --skip-test-db > "$SLURM_LOCAL_DIR/log/mariadb-install.log" 2>&1 \
     || { cat "$SLURM_LOCAL_DIR/log/mariadb-install.log" >&2; slurm_local_fail "mariadb-install-db failed"; return 1; }
+  # Its error log is opened after it becomes mysql: the file is made for it.
+  install -o mysql -g mysql -m 644 /dev/null "$SLURM_LOCAL_DIR/log/mariadb.log"
   mariadbd --no-defaults --user=mysql --datadir="$db/data" --socket="$db/run/mysqld.sock" --port="$db_port" \
     --bind-address=127.0.0.1 --skip-name-resolve --pid-file="$db/run/mysqld.pid" \
     --log-error="$SLURM_LOCAL_DIR/log/mariadb.log" --innodb-buffer-pool-size=32M > /dev/null 2>&1 &
-  slurm_local_wait_pid "$db/run/mysqld.pid" 30 || { slurm_local_fail "MariaDB did not start"; return 1; }
+  # Its pid as started (mariadbd does not fork), so slurm_local_stop finds it even if it never
+  # wrote its own pid file.
+  echo $! > "$SLURM_LOCAL_DIR/run/mariadbd.pid"
   local i
-  for i in $(seq 1 300); do [ -S "$db/run/mysqld.sock" ] && break; sleep 0.1; done
+  for i in $(seq 1 300); do
+    [ -S "$db/run/mysqld.sock" ] && break
+    kill -0 "$(cat "$SLURM_LOCAL_DIR/run/mariadbd.pid")" 2>/dev/null || { slurm_local_fail "MariaDB exited"; return 1; }
+    sleep 0.1
+  done
+  [ -S "$db/run/mysqld.sock" ] || { slurm_local_fail "MariaDB did not open its socket in 30 s"; return 1; }
   mariadb --no-defaults --socket="$db/run/mysqld.sock" -u root -e \
     "CREATE USER 'slurm'@'127.0.0.1' IDENTIFIED BY 'grainstest'; GRANT ALL ON slurm_acct_db.* TO 'slurm'@'127.0.0.1';" \
     || { slurm_local_fail "could not create MariaDB's slurm user"; return 1; }
@@ -165,7 +174,7 @@ EOF
 slurm_local_stop() {
   [ -n "${SLURM_LOCAL_DIR:-}" ] || return 0
   local f pid
-  for f in run/slurmd.pid run/slurmctld.pid run/slurmdbd.pid mariadb/run/mysqld.pid munge/munged.pid; do
+  for f in run/slurmd.pid run/slurmctld.pid run/slurmdbd.pid run/mariadbd.pid munge/munged.pid; do
     [ -s "$SLURM_LOCAL_DIR/$f" ] || continue
     pid=$(cat "$SLURM_LOCAL_DIR/$f")
     kill -TERM "$pid" 2>/dev/null || continue

@@ -3,6 +3,7 @@
 // for correlated samples; the peak errors follow the correlation of the series.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "core/random.hpp"
@@ -198,8 +199,9 @@ TEST(GaussianMixture, HistogramCountsAndDensity) {
 }
 
 // Two narrow peaks three decades apart, as log10 Sigma_xy of a bistable run is: the chosen bins
-// resolve each peak (a Freedman-Diaconis width, 2 IQR / n^(1/3), spans the gap and puts each
-// peak in one or two bins), and the histogram's mean and variance follow the sample's.
+// resolve each peak (a Freedman-Diaconis width, 2 IQR / n^(1/3) ~ 0.6 here, is clamped to 10
+// bins of 0.36, which put the low peak in about 3 bins), and the histogram's mean and variance
+// follow the sample's to within the binning (Sheppard: w^2 / 12 in the variance).
 TEST(GaussianMixture, HistogramResolvesTwoNarrowPeaksFarApart) {
   std::vector<double> x = gaussian_sample(600, -6.0, 0.15, 5);
   const std::vector<double> b = gaussian_sample(400, -3.2, 0.1, 6);
@@ -209,6 +211,12 @@ TEST(GaussianMixture, HistogramResolvesTwoNarrowPeaksFarApart) {
   std::sort(s.begin(), s.end());
   const double fd = 2 * (s[749] - s[249]) / std::cbrt(1000.0);
   ASSERT_GT(fd, 0.3);  // the Freedman-Diaconis width here: wider than either peak
+  double sample_mean = 0, sample_second = 0;
+  for (double v : x) {
+    sample_mean += v / 1000.0;
+    sample_second += v * v / 1000.0;
+  }
+  const double sample_var = sample_second - sample_mean * sample_mean;
   int in_low = 0, in_high = 0;
   double mean = 0, second = 0;
   for (std::size_t k = 0; k < h.counts.size(); ++k) {
@@ -221,7 +229,6 @@ TEST(GaussianMixture, HistogramResolvesTwoNarrowPeaksFarApart) {
   EXPECT_GE(in_high, 3);
   const double width = h.edges[1] - h.edges[0];
   EXPECT_LT(width, 0.1);
-  EXPECT_NEAR(mean, 0.6 * -6.0 + 0.4 * -3.2, 0.02);
-  const double var = second - mean * mean, expected = 0.6 * 0.15 * 0.15 + 0.4 * 0.01 + 0.24 * 2.8 * 2.8;
-  EXPECT_NEAR(var, expected, 0.05 * expected);
+  EXPECT_NEAR(mean, sample_mean, width / 2);
+  EXPECT_NEAR(second - mean * mean, sample_var + width * width / 12, 0.01 * sample_var);
 }
