@@ -166,8 +166,11 @@ std::vector<FixedStressCurve> require_curves(campaign::Store& store, const PlotO
 // Shaded windows: pink dmu/dI|Sigma < 0, green dphi/dI|gdot > 0, with their significance: a
 // window with at least one interval whose slope is beyond 2 standard errors is shaded solid
 // and labelled "k/n sig." at its foot; one with none is a pale outline labelled "n.s." (not significant).
+// Windows of different curves may overlap: a label goes one row up from any label it would
+// cover (centres within 0.15 decade).
 void shade_windows(Figure& f, const SlopeAnalysis& a) {
   int id = 1, label = 1;
+  std::vector<std::pair<double, int>> placed;  // log10 of a label's centre, its row
   for (const Window& w : a.windows) {
     const bool pink = (w.derivative == "dmu_dI" || w.derivative == "dmu_dJ") && w.family == "sigma_yy" && w.sign < 0;
     const bool green = (w.derivative == "dphi_dI" || w.derivative == "dphi_dJ") && w.family == "shear_rate" && w.sign > 0;
@@ -182,8 +185,15 @@ void shade_windows(Figure& f, const SlopeAnalysis& a) {
       t << w.significant_intervals << "/" << w.intervals << " sig.";
     else
       t << "n.s.";
-    f.script() << "set label " << label++ << " '" << t.str() << "' at first " << num(std::sqrt(w.x_lo * w.x_hi)) << ", graph "
-               << (pink ? "0.03" : "0.07") << " center font ',9' tc rgb '" << (pink ? "#c71585" : "#228b22") << "'\n";
+    const double centre = std::sqrt(w.x_lo * w.x_hi);
+    int row = 0;
+    while (std::any_of(placed.begin(), placed.end(), [&](const std::pair<double, int>& p) {
+      return p.second == row && std::fabs(p.first - std::log10(centre)) < 0.15;
+    }))
+      ++row;
+    placed.emplace_back(std::log10(centre), row);
+    f.script() << "set label " << label++ << " '" << t.str() << "' at first " << num(centre) << ", graph "
+               << num(0.03 + 0.045 * row) << " center font ',9' tc rgb '" << (pink ? "#c71585" : "#228b22") << "'\n";
   }
 }
 
