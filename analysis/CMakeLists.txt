@@ -9,6 +9,9 @@ add_library(grains_analysis
   banding.cpp
   report.cpp
   plot.cpp
+  plot/figure.cpp
+  plot/constitutive.cpp
+  plot/distributions.cpp
 )
 target_include_directories(grains_analysis PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(grains_analysis PUBLIC grains_campaign grains_engine nlohmann_json::nlohmann_json)

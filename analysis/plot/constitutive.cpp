@@ -1,0 +1,222 @@
+// Figures of the constitutive curves: mu(I), phi(I) (or J) at fixed Sigma_yy with the slope
+// windows, phi along lines of fixed rate, and the fixed-volume flow curves (Fig. 1a-d, g, h).
+#include <algorithm>
+#include <cmath>
+#include <iomanip>
+#include <numbers>
+#include <sstream>
+
+#include "analysis/plot/figure.hpp"
+#include "analysis/plot/figures.hpp"
+#include "analysis/reconstruction.hpp"
+#include "analysis/slopes.hpp"
+#include "core/error.hpp"
+
+namespace grains::analysis::figures {
+
+namespace {
+
+std::vector<FixedStressCurve> require_curves(campaign::Store& store, const PlotOptions& o) {
+  const std::vector<FixedStressCurve> curves = fixed_stress_curves(load_state_points(store, o.selection));
+  if (curves.empty())
+    throw InputError("figure " + o.figure + " needs fixed_normal_stress state points; " + store.path() + " has none");
+  return curves;
+}
+
+// Shaded windows: pink dmu/dI|Sigma < 0, green dphi/dI|gdot > 0, with their significance: a
+// window with at least one interval whose slope is beyond 2 standard errors is shaded solid
+// and labelled "k/n sig." at its foot; one with none is a pale outline labelled "n.s." (not significant).
+// Windows of different curves may overlap: a label goes one row up from any label it would
+// cover (centres within 0.15 decade).
+void shade_windows(Figure& f, const SlopeAnalysis& a) {
+  int id = 1, label = 1;
+  std::vector<std::pair<double, int>> placed;  // log10 of a label's centre, its row
+  for (const Window& w : a.windows) {
+    const bool pink = (w.derivative == "dmu_dI" || w.derivative == "dmu_dJ") && w.family == "sigma_yy" && w.sign < 0;
+    const bool green = (w.derivative == "dphi_dI" || w.derivative == "dphi_dJ") && w.family == "shear_rate" && w.sign > 0;
+    if (!pink && !green) continue;
+    const bool significant = w.significant_intervals > 0;
+    const char* colour = pink ? "#ffb6c1" : "#98fb98";
+    f.script() << "set object " << id++ << " rect from first " << num(w.x_lo) << ", graph 0 to first " << num(w.x_hi)
+               << ", graph 1 behind fc rgb '" << colour << "' fs transparent solid " << (significant ? "0.45 noborder" : "0.12 border lc rgb '" + std::string(colour) + "' dt 2")
+               << "\n";
+    std::ostringstream t;
+    if (significant)
+      t << w.significant_intervals << "/" << w.intervals << " sig.";
+    else
+      t << "n.s.";
+    const double centre = std::sqrt(w.x_lo * w.x_hi);
+    int row = 0;
+    while (std::any_of(placed.begin(), placed.end(), [&](const std::pair<double, int>& p) {
+      return p.second == row && std::fabs(p.first - std::log10(centre)) < 0.15;
+    }))
+      ++row;
+    placed.emplace_back(std::log10(centre), row);
+    f.script() << "set label " << label++ << " '" << t.str() << "' at first " << num(centre) << ", graph "
+               << num(0.03 + 0.045 * row) << " center font ',9' tc rgb '" << (pink ? "#c71585" : "#228b22") << "'\n";
+  }
+}
+
+// The x range of a constitutive figure (Fig. 1b,d: the zoomed panels).
+void set_x_range(Figure& f, const PlotOptions& o) {
+  if (o.x_min > 0 || o.x_max > 0)
+    f.script() << "set xrange [" << (o.x_min > 0 ? num(o.x_min) : std::string("*")) << ":"
+               << (o.x_max > 0 ? num(o.x_max) : std::string("*")) << "]\n";
+}
+
+}  // namespace
+
+void constitutive(campaign::Store& store, const PlotOptions& o, bool mu, RateNumber x) {
+  const std::vector<StatePoint> points = load_state_points(store, o.selection);
+  const std::vector<FixedStressCurve> curves = require_curves(store, o);
+  if (x == RateNumber::J && rate_number_of(points) != RateNumber::J)
+    throw InputError("figure " + o.figure + " needs wet (lubricated) fixed_normal_stress runs, whose summaries give the "
+                     "viscous number J; " + store.path() + " has dry ones (figures mu_I, phi_I)");
+  const SlopeAnalysis slopes = analyse_slopes(curves, fixed_rate_lines(points), x);
+  const std::string X = rate_number_name(x);
+  Figure f(o);
+  f.script() << "set logscale x\nset format x '10^{%L}'\nset xlabel '" << X << "'\nset ylabel '" << (mu ? "μ" : "φ")
+             << "'\n"
+             // mu rises with I (the top left is free); phi falls with I and its curves fill the top
+             // right, so its key goes to the bottom left, above the windows' labels at the foot.
+             << "set key " << (mu ? "left top" : "at graph 0.02, graph 0.08 left bottom") << " box opaque\n";
+  set_x_range(f, o);
+  shade_windows(f, slopes);
+  std::ostringstream plot;
+  plot << "plot ";
+  if (mu && x == RateNumber::I) {
+    // Jop, Forterre & Pouliquen 2006 (glass beads): a shape reference.
+    const double d = std::numbers::pi / 180;
+    f.script() << "mu1 = " << num(std::tan(20.9 * d)) << "; mu2 = " << num(std::tan(32.76 * d)) << "; I0 = 0.279\n"
+               << "jop(x) = mu1 + (mu2 - mu1) / (1 + I0 / x)\n";
+    plot << "jop(x) with lines lw 8 lc rgb '#d0d0d0' title 'Jop et al. 2006', ";
+  }
+  if (!mu) {
+    // Boyer, Guazzelli & Pouliquen 2011: phi = phi_c / (1 + X^(1/2)), phi_c = 0.585 (their
+    // suspension; the same form against I for the dry curves, as the paper's Fig. 1c): a shape
+    // reference.
+    f.script() << "phic = 0.585\nboyer(x) = phic / (1 + sqrt(x))\n";
+    plot << "boyer(x) with lines lw 8 lc rgb '#d0d0d0' title 'Boyer et al. 2011 (φ_c = 0.585)', ";
+  }
+  for (std::size_t k = 0; k < curves.size(); ++k) {
+    const std::string file = f.data("curve_" + std::to_string(k) + ".dat", curve_table(curves[k].points, x));
+    plot << (k ? ", " : "") << file << (mu ? " using 1:3:2:4" : " using 1:5:2:6") << " with xyerrorlines pt 7 ps 1.1 lw 2 lc rgb '"
+         << ramp(k, curves.size()) << "' title '" << sigma_label(curves[k].sigma_yy) << "'";
+  }
+  f.script() << "set title '" << (mu ? "μ(" : "φ(") << X << ") at fixed Σ_{yy}; pink: ∂μ/∂" << X
+             << "|_{Σyy} < 0, green: ∂φ/∂" << X << "|_{γ̇} > 0'\n"
+             << plot.str() << "\n";
+  f.render();
+}
+
+void fixed_rate(campaign::Store& store, const PlotOptions& o) {
+  const std::vector<StatePoint> points = load_state_points(store, o.selection);
+  const std::vector<FixedStressCurve> curves = require_curves(store, o);
+  std::vector<FixedRateLine> lines;
+  for (const FixedRateLine& l : fixed_rate_lines(points))
+    if (l.points.size() >= 2) lines.push_back(l);
+  if (lines.empty())
+    throw InputError("figure fixed_rate needs one shear rate at two or more sigma_yy; " + store.path() + " has none");
+  // A wet campaign: against J (lines of fixed gdot at one viscosity are lines of fixed gdot_w).
+  const RateNumber x = rate_number_of(points);
+  const std::string X = rate_number_name(x);
+  const SlopeAnalysis slopes = analyse_slopes(curves, fixed_rate_lines(points), x);
+  Figure f(o);
+  f.script() << "set logscale x\nset format x '10^{%L}'\nset xlabel '" << X
+             << "'\nset ylabel 'φ'\n"
+             // phi falls with the rate number: the bottom left is free (columns as long as the
+             // list of curves), above the windows' labels at the foot.
+             << "set key at graph 0.02, graph 0.08 left bottom maxrows " << std::max<std::size_t>(curves.size(), 1) << " box opaque\n"
+             << "set title 'φ(" << X << ") at fixed γ̇_d across Σ_{yy} (purple) over the fixed-Σ_{yy} curves (faded)'\n";
+  set_x_range(f, o);
+  shade_windows(f, slopes);
+  std::ostringstream plot;
+  plot << "plot ";
+  for (std::size_t k = 0; k < curves.size(); ++k) {
+    const std::string file = f.data("curve_" + std::to_string(k) + ".dat", curve_table(curves[k].points, x));
+    plot << (k ? ", " : "") << file << " using 1:5 with linespoints pt 6 lw 2 lc rgb '" << ramp(k, curves.size(), 0.6)
+         << "' title '" << sigma_label(curves[k].sigma_yy) << "'";
+  }
+  for (std::size_t k = 0; k < lines.size(); ++k) {
+    const std::string file = f.data("rate_" + std::to_string(k) + ".dat", curve_table(lines[k].points, x));
+    std::ostringstream t;
+    t << "γ̇_d = " << std::setprecision(3) << lines[k].shear_rate;
+    plot << ", " << file << " using 1:5:2:6 with xyerrorlines pt 5 lw 3 lc rgb '" << purple(k, lines.size()) << "' title '"
+         << t.str() << "'";
+  }
+  f.script() << plot.str() << "\n";
+  f.render();
+}
+
+void flow_curves(campaign::Store& store, const PlotOptions& o) {
+  const std::vector<StatePoint> points = load_state_points(store, o.selection);
+  const std::vector<FixedStressCurve> curves = require_curves(store, o);
+  if (curves.size() < 2) throw InputError("figure flow_curves needs fixed_normal_stress data at two or more sigma_yy");
+  const std::vector<double> targets = o.phi_targets.empty() ? default_phi_targets(curves) : o.phi_targets;
+  const std::vector<FixedVolumeCurve> rec = reconstruct_fixed_volume(curves, targets);
+  // Direct fixed-volume points grouped by phi.
+  std::vector<std::pair<double, std::vector<StatePoint>>> direct;
+  for (const StatePoint& p : points) {
+    if (p.protocol != "fixed_volume") continue;
+    auto it = std::find_if(direct.begin(), direct.end(), [&](const auto& d) { return std::fabs(d.first - p.set_phi) < 1e-9; });
+    if (it == direct.end()) {
+      direct.push_back({p.set_phi, {}});
+      it = direct.end() - 1;
+    }
+    it->second.push_back(p);
+  }
+  for (auto& d : direct)
+    std::sort(d.second.begin(), d.second.end(),
+              [](const StatePoint& a, const StatePoint& b) { return a.set_shear_rate < b.set_shear_rate; });
+  std::sort(direct.begin(), direct.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+
+  Figure f(o);
+  std::vector<std::string> curve_files, rec_files, direct_files;
+  for (std::size_t k = 0; k < curves.size(); ++k)
+    curve_files.push_back(f.data("curve_" + std::to_string(k) + ".dat", curve_table(curves[k].points)));
+  for (std::size_t k = 0; k < rec.size(); ++k) {
+    std::ostringstream t;
+    t << "# shear_rate shear_rate_err sigma_xy sigma_xy_err sigma_yy sigma_yy_err set_sigma_yy (phi " << rec[k].phi << ")\n";
+    for (const ReconstructedPoint& p : rec[k].points)
+      t << num(p.shear_rate.mean) << ' ' << num(e0(p.shear_rate.stderr_)) << ' ' << num(p.sigma_xy.mean) << ' '
+        << num(e0(p.sigma_xy.stderr_)) << ' ' << num(p.sigma_yy.mean) << ' ' << num(e0(p.sigma_yy.stderr_)) << ' '
+        << num(p.set_sigma_yy) << '\n';
+    rec_files.push_back(f.data("reconstructed_" + std::to_string(k) + ".dat", t.str()));
+  }
+  for (std::size_t k = 0; k < direct.size(); ++k) direct_files.push_back(f.data("direct_" + std::to_string(k) + ".dat", curve_table(direct[k].second)));
+
+  std::ostringstream& s = f.script();
+  // Two panels over one shared key (the left panel's entries) in the bottom strip.
+  s << "set multiplot title 'Fixed-volume flow curves: faded = fixed Σ_{yy} data, grey to black = reconstructed at fixed φ, "
+       "colour = direct fixed-V runs'\n"
+    << "set logscale xy\nset format x '10^{%L}'\nset format y '10^{%L}'\nset xlabel 'γ̇_d'\n";
+  for (int panel = 0; panel < 2; ++panel) {
+    const bool xy = panel == 0;
+    s << "set origin " << (xy ? "0" : "0.5") << ", 0.3\nset size 0.5, 0.65\n";
+    if (xy) s << "set key at screen 0.03, 0.25 left top horizontal maxcols 4 font ',9' samplen 2 spacing 1.1\n";
+    else s << "unset key\n";
+    s << "set ylabel '" << (xy ? "Σ_{xy}" : "Σ_{yy}") << "'\nplot ";
+    const char* ycol = xy ? "9" : "11";
+    for (std::size_t k = 0; k < curves.size(); ++k)
+      s << (k ? ", " : "") << curve_files[k] << " using 7:" << ycol << " with lines lw 3 lc rgb '" << ramp(k, curves.size(), 0.65)
+        << "' title '" << sigma_label(curves[k].sigma_yy) << "'";
+    for (std::size_t k = 0; k < rec.size(); ++k) {
+      if (rec[k].points.empty()) continue;
+      std::ostringstream t;
+      t << "φ = " << rec[k].phi << " (reconstructed)";
+      s << ", " << rec_files[k] << " using 1:" << (xy ? "3:2:4" : "5:2:6") << " with xyerrorlines pt 7 ps 0.8 lw 2 lc rgb '"
+        << grey(k, rec.size()) << "' title '" << t.str() << "'";
+    }
+    for (std::size_t k = 0; k < direct.size(); ++k) {
+      std::ostringstream t;
+      t << "φ = " << direct[k].first << " (fixed V)";
+      s << ", " << direct_files[k] << " using 7:" << (xy ? "9:8:10" : "11:8:12") << " with xyerrorlines pt 9 ps 1.6 lw 2 dt 2 lc rgb '"
+        << distinct(k) << "' title '" << t.str() << "'";
+    }
+    s << "\n";
+  }
+  s << "unset multiplot\n";
+  f.render();
+}
+
+}  // namespace grains::analysis::figures
