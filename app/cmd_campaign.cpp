@@ -431,7 +431,7 @@ void add_campaign_commands(CLI::App& app, Action& action) {
   submit->add_option("--max-running", args->max_running, "at most this many array tasks at once (sbatch --array=...%N)")
       ->check(CLI::Range(1, 1000000));
   submit->add_option("--signal-seconds", args->signal_seconds,
-                     "SIGTERM this long before the time limit, so runs checkpoint (sbatch --signal=B:TERM@S; default 300)")
+                     "warn each task this long before the time limit (sbatch --signal=B:USR1@S; default 300): it stops its run, which checkpoints")
       ->check(CLI::Range(10, 86400));
   submit->add_option("--max-attempts", args->max_attempts, "a job that failed this many times is not submitted again (default 3)")
       ->check(CLI::Range(1, 100));

@@ -58,14 +58,21 @@ std::size_t max_array_size() {
   return 1001;
 }
 
-// The exit status the task recorded for this job ("<status> <array job id>_<task>"), when the
-// record is that task's (one left by an earlier submission's task does not count).
-std::optional<int> read_exit_status(const std::string& dir, const std::string& task) {
-  std::ifstream in(dir + "/" + job_files::exit_status);
+// The exit status the task recorded for this job ("<status> <array job id>_<task>[ <signal>]",
+// the signal being the one the task shell had while the run was going: USR1, the time-limit
+// warning; TERM; INT), when the record is that task's (one left by an earlier submission's task
+// does not count).
+struct TaskExit {
   int rc = 0;
+  std::string signal;
+};
+std::optional<TaskExit> read_exit_status(const std::string& dir, const std::string& task) {
+  std::ifstream in(dir + "/" + job_files::exit_status);
+  TaskExit e;
   std::string by;
-  if (in >> rc >> by && by == task) return rc;
-  return std::nullopt;
+  if (!(in >> e.rc >> by) || by != task) return std::nullopt;
+  in >> e.signal;
+  return e;
 }
 
 void write_text(const std::string& path, const std::string& text) { write_file_atomically(path, text); }
@@ -108,8 +115,9 @@ std::string slurm_batch_script(const std::string& campaign, const std::string& t
   if (!o.time_limit.empty()) s << "#SBATCH --time=" << o.time_limit << "\n";
   if (!o.partition.empty()) s << "#SBATCH --partition=" << o.partition << "\n";
   if (!o.account.empty()) s << "#SBATCH --account=" << o.account << "\n";
-  // SIGTERM to this shell before the time limit; it passes it on, and grains run checkpoints.
-  s << "#SBATCH --signal=B:TERM@" << o.signal_seconds << "\n"
+  // SIGUSR1 to this shell before the time limit (a signal of its own, so the record tells it from
+  // scancel's SIGTERM); it passes SIGTERM on, and grains run checkpoints.
+  s << "#SBATCH --signal=B:USR1@" << o.signal_seconds << "\n"
     << "#SBATCH --output=" << log_pattern << "\n"
     << "#SBATCH --open-mode=append\n";
   for (const std::string& a : o.sbatch_args) s << "#SBATCH " << a << "\n";
@@ -122,8 +130,11 @@ std::string slurm_batch_script(const std::string& campaign, const std::string& t
     << "entries=$(sed -n \"$(( SLURM_ARRAY_TASK_ID + 1 ))p\" \"$TASKS\")\n"
     << "child=\n"
     << "stop=0\n"
-    << "on_signal() { stop=1; if [ -n \"$child\" ]; then kill -TERM \"$child\" 2>/dev/null; fi; }\n"
-    << "trap on_signal TERM INT\n"
+    << "signal=\n"
+    << "on_signal() { stop=1; signal=$1; if [ -n \"$child\" ]; then kill -TERM \"$child\" 2>/dev/null; fi; }\n"
+    << "trap 'on_signal USR1' USR1   # the time-limit warning (sbatch --signal)\n"
+    << "trap 'on_signal TERM' TERM\n"
+    << "trap 'on_signal INT' INT\n"
     << "for entry in $entries; do   # job id:seed:state point\n"
     << "  [ \"$stop\" = 1 ] && break\n"
     << "  IFS=: read -r id seed point <<< \"$entry\"\n"
@@ -141,7 +152,7 @@ std::string slurm_batch_script(const std::string& campaign, const std::string& t
     << "  child=$!\n"
     << "  while :; do wait \"$child\"; rc=$?; kill -0 \"$child\" 2>/dev/null || break; done\n"
     << "  child=\n"
-    << "  echo \"$rc $TASK\" > \"$dir/" << job_files::exit_status << ".tmp\" && mv -f \"$dir/" << job_files::exit_status
+    << "  echo \"$rc $TASK${signal:+ $signal}\" > \"$dir/" << job_files::exit_status << ".tmp\" && mv -f \"$dir/" << job_files::exit_status
     << ".tmp\" \"$dir/" << job_files::exit_status << "\"\n"
     << "  echo \"$(date -u +%Y-%m-%dT%H:%M:%SZ) task $TASK: job $id exit status $rc\"\n"
     << "done\n";
@@ -178,6 +189,14 @@ std::string slurm_state_cause(const std::string& state) {
       {"OUT_OF_MEMORY", "memory limit"}};
   const auto c = causes.find(state);
   return c == causes.end() ? "" : c->second;
+}
+
+std::string slurm_stop_cause(const std::string& state, const std::string& task_signal) {
+  const std::string cause = slurm_state_cause(state);
+  if (!cause.empty()) return cause + "; sacct: " + state;
+  if (task_signal == "USR1")
+    return "time limit: the task had its warning signal, sbatch --signal=B:USR1" + (state.empty() ? "" : "; sacct: " + state);
+  return "";
 }
 
 std::optional<std::map<std::pair<long, int>, std::string>> slurm_accounting(const std::vector<long>& ids) {
@@ -260,42 +279,41 @@ CollectReport collect_from_slurm(Store& store, const CampaignSpec& spec, std::os
       continue;
     }
     const std::string task = h.owner.host.substr(std::string(kOwnerPrefix).size());
-    const std::optional<int> rc = read_exit_status(dir, task);
-    // What stopped a run, from sacct where it says: a task that passed the time-limit signal on
-    // and then ended by itself reads COMPLETED, which names no cause.
+    const std::optional<TaskExit> task_exit = read_exit_status(dir, task);
+    // What stopped a run: sacct's state where it names a cause, else the task's warning signal (a
+    // task that passed it on and ended by itself reads COMPLETED).
     const std::string state = final_state(h);
-    const std::string cause = slurm_state_cause(state);
-    const std::string known = cause.empty() ? "" : cause + "; sacct: " + state;
-    if (!rc) {
+    const std::string known = slurm_stop_cause(state, task_exit ? task_exit->signal : "");
+    if (!task_exit) {
       interrupted.push_back({job, h.owner, std::nullopt,
                              "SLURM task " + task + " ended before this run did (" +
                                  (!known.empty()   ? known
                                   : state.empty() ? "time limit, scancel or node failure"
                                                   : "time limit, scancel or node failure; sacct: " + state) +
                                  ")"});
-    } else if (grains::exit_code::is_interrupted(*rc)) {
-      interrupted.push_back({job, h.owner, *rc,
+    } else if (grains::exit_code::is_interrupted(task_exit->rc)) {
+      interrupted.push_back({job, h.owner, task_exit->rc,
                              "SLURM task " + task + " stopped it (" +
                                  (!known.empty()   ? known
                                   : state.empty() ? "time limit or scancel"
                                                   : "time limit or scancel; sacct: " + state) +
                                  ")"});
-    } else if (resumed && (*rc == grains::exit_code::checkpoint_refused || *rc == grains::exit_code::bad_input)) {
+    } else if (resumed && (task_exit->rc == grains::exit_code::checkpoint_refused || task_exit->rc == grains::exit_code::bad_input)) {
       std::error_code ignored;
       fs::remove(dir + "/" + job_files::checkpoint, ignored);
-      store.release(job, h.owner, "checkpoint_refused", *rc);
+      store.release(job, h.owner, "checkpoint_refused", task_exit->rc);
       ++rep.refused_checkpoints;
       if (log) *log << "[collect " << spec.name << "] job " << h.id.substr(0, 12) << ": checkpoint refused (exit code "
-                    << *rc << "); the next submit starts it again from its scene\n";
+                    << task_exit->rc << "); the next submit starts it again from its scene\n";
     } else {
-      std::string error = *rc > 128 ? "killed by signal " + std::to_string(*rc - 128) + " (exit status " + std::to_string(*rc) + ")"
-                                    : "exit code " + std::to_string(*rc);
-      if (*rc == 0) error += ", but its results cannot be used: " + why;
+      std::string error = task_exit->rc > 128 ? "killed by signal " + std::to_string(task_exit->rc - 128) + " (exit status " + std::to_string(task_exit->rc) + ")"
+                                    : "exit code " + std::to_string(task_exit->rc);
+      if (task_exit->rc == 0) error += ", but its results cannot be used: " + why;
       // The batch script itself ends with status 0, so only a state with a cause says more.
       error += " (SLURM task " + task + (known.empty() ? "" : ", " + known) + ")";
       const std::string tail = log_tail(dir + "/" + job_files::stderr_log);
       if (!tail.empty()) error += "\n" + tail;
-      store.finish_failed(job, h.owner, *rc, error);
+      store.finish_failed(job, h.owner, task_exit->rc, error);
       ++rep.failed;
       if (log) *log << "[collect " << spec.name << "] job " << h.id.substr(0, 12) << " failed: " << first_line(error) << "\n";
     }

@@ -27,7 +27,7 @@ struct SlurmOptions {
   int jobs_per_task = 1;
   int threads_per_job = 1;            // --cpus-per-task
   int max_running = 0;                // array throttle (%N); 0: none
-  int signal_seconds = 300;           // SIGTERM this long before the time limit, to checkpoint
+  int signal_seconds = 300;           // SIGUSR1 to the task this long before the time limit, to checkpoint
   double checkpoint_minutes = 5;
   int max_attempts = 3;
   std::string executable;             // grains, as the compute nodes reach it
@@ -72,6 +72,10 @@ bool slurm_state_final(const std::string& state);
 // What a final sacct state says stopped a task ("CANCELLED": "scancel", "TIMEOUT": "time
 // limit", ...); "" for states that name no cause (COMPLETED, FAILED) or are not final.
 std::string slurm_state_cause(const std::string& state);
+// What stopped a run, for collect's note: sacct's cause with its state ("scancel; sacct:
+// CANCELLED"), else the time limit when the task recorded its warning signal (USR1, from
+// sbatch --signal=B:USR1@S); "" when neither says.
+std::string slurm_stop_cause(const std::string& state, const std::string& task_signal);
 // sacct's final states of the given array jobs' tasks, or nullopt when accounting is off.
 std::optional<std::map<std::pair<long, int>, std::string>> slurm_accounting(const std::vector<long>& array_job_ids);
 

@@ -5,7 +5,8 @@
 # locally, submits the same campaign as a job array, scancels one task while its run is going,
 # checks that `campaign status` reports sacct's final states of the ended tasks, collects, submits again (only what is unfinished; the cancelled run resumes from
 # its checkpoint), collects, and checks that the store holds exactly the local results, bit for
-# bit, with PRAGMA integrity_check clean. Then a campaign whose run fails: the failure is
+# bit, with PRAGMA integrity_check clean. Then a run stopped by a real time limit (--time 1): its
+# note names the time limit. Then a campaign whose run fails: the failure is
 # recorded with its error and attempt count. Stops the daemons it started. Fails (never skips)
 # when SLURM cannot start, with the reason. Needs root. Called by .ci/run.
 # Usage: scripts/slurm_test.sh [--keep]   (--keep: leave the work directory for inspection)
@@ -145,6 +146,25 @@ for db in "$LOCAL" "$CLUSTER"; do
   [ "$(sqlite3 "$db" "PRAGMA integrity_check")" = ok ] || fail "PRAGMA integrity_check of $db"
 done
 
+step "a real time limit: --time 1 --signal-seconds 40 on a run of minutes"
+# slurmctld sends the warning (SIGUSR1 to the task shell, sbatch --signal=B:USR1@40) at one of
+# its periodic checks after the limit less 40 s; the run checkpoints and the task ends by itself
+# before the limit (sacct: COMPLETED), or is killed at it (sacct: TIMEOUT). Either way collect's
+# note must name the time limit.
+sed -e 's/"name": "slurm_check"/"name": "slurm_time_limit"/' -e 's/"measure_strain": 0.5/"measure_strain": 20/' \
+    -e 's/"values": \[0.0001, 0.0002\]/"values": [0.0001]/' -e 's/"seeds": 3/"seeds": 1/' "$C" > "$W/time_limit.json"
+"$GRAINS" campaign submit "$W/time_limit.json" --slurm --db "$CLUSTER" --time 1 --signal-seconds 40 > /dev/null
+wait_queue_empty
+"$GRAINS" campaign collect "$W/time_limit.json" --db "$CLUSTER" > /dev/null
+tl_job=$(sqlite3 "$CLUSTER" "SELECT job_id FROM campaign_jobs WHERE campaign = 'slurm_time_limit'")
+[ "$(sqlite3 "$CLUSTER" "SELECT state FROM jobs WHERE job_id = '$tl_job'")" = pending ] \
+  || fail "the job stopped by the time limit should be pending (to resume)"
+[ -f "$W/cluster/store.jobs/$tl_job/checkpoint.bin" ] || fail "the job stopped by the time limit has no checkpoint"
+note=$(sqlite3 "$CLUSTER" "SELECT error FROM job_runs WHERE job_id = '$tl_job' AND outcome = 'interrupted'")
+echo "  its run's note: $note"
+echo "$note" | grep -Eq "time limit: the task had its warning signal|time limit; sacct: TIMEOUT" \
+  || fail "the run stopped by the time limit should say so: $note"
+
 step "a failing run: its error and attempt count are kept"
 cat > "$W/failing.json" <<'EOF'
 {
@@ -173,4 +193,4 @@ echo "$err" | grep -q "unstable" || fail "the error should keep the run's diagno
 "$GRAINS" campaign status "$W/failing.json" --db "$CLUSTER" | grep -q "attempts 2" || fail "campaign status should show the attempts"
 [ "$(sqlite3 "$CLUSTER" "PRAGMA integrity_check")" = ok ] || fail "PRAGMA integrity_check after the failures"
 
-step "PASS: SLURM campaign equals the local one (6 jobs, one task cancelled and resumed), failures recorded"
+step "PASS: SLURM campaign equals the local one (6 jobs, one task cancelled and resumed), a time limit named, failures recorded"

@@ -69,6 +69,14 @@ TEST(SlurmCollect, FinalAccountingStatesNameTheirCauseAndOthersNone) {
   EXPECT_EQ(slurm_state_cause("COMPLETED"), "");
   EXPECT_EQ(slurm_state_cause("FAILED"), "");
   EXPECT_EQ(slurm_state_cause(""), "");
+  // collect's note: sacct's cause first; else the task's record of the time-limit warning.
+  EXPECT_EQ(slurm_stop_cause("CANCELLED", "TERM"), "scancel; sacct: CANCELLED");
+  EXPECT_EQ(slurm_stop_cause("TIMEOUT", "USR1"), "time limit; sacct: TIMEOUT");
+  EXPECT_EQ(slurm_stop_cause("COMPLETED", "USR1"),
+            "time limit: the task had its warning signal, sbatch --signal=B:USR1; sacct: COMPLETED");
+  EXPECT_EQ(slurm_stop_cause("", "USR1"), "time limit: the task had its warning signal, sbatch --signal=B:USR1");
+  EXPECT_EQ(slurm_stop_cause("COMPLETED", "TERM"), "");  // SIGTERM alone: scancel, preemption, ...
+  EXPECT_EQ(slurm_stop_cause("", ""), "");
 }
 
 TEST(SlurmSubmit, ClaimsForASubmissionAreAllOrNothing) {
@@ -161,7 +169,7 @@ TEST(SlurmBatchScript, RunsItsLineOfJobsAndRecordsEachExitStatus) {
   ScriptSetup s = write_script(store, dir, spec, line0 + "\n" + line1 + "\n");
   const std::string script_text = read_text(s.script);
   EXPECT_NE(script_text.find("#SBATCH --array=0-1\n"), std::string::npos);
-  EXPECT_NE(script_text.find("#SBATCH --signal=B:TERM@300\n"), std::string::npos);
+  EXPECT_NE(script_text.find("#SBATCH --signal=B:USR1@300\n"), std::string::npos);
   EXPECT_EQ(script_text.find("sqlite"), std::string::npos);  // the task never touches the store
 
   ASSERT_EQ(wait_exit(start_task(s.script, 1)), 0);
@@ -190,8 +198,9 @@ TEST(SlurmBatchScript, RunsItsLineOfJobsAndRecordsEachExitStatus) {
   EXPECT_EQ(store.job(jobs[3].id)->state, job_state::done);
 }
 
-TEST(SlurmBatchScript, SigtermToTheTaskShellCheckpointsTheRun) {
-  // What --signal=B:TERM@S does before the time limit: only the batch shell is signalled.
+// What the time-limit warning (sbatch --signal=B:USR1@S) and scancel (SIGTERM) do: the task shell
+// passes SIGTERM on, the run checkpoints, the task stops, and its record names the signal.
+void signal_stops_the_task_and_checkpoints(int sig, const std::string& name) {
   ScratchDir dir("slurm");
   Store store(dir.path("c.sqlite"), Store::Access::Write);
   const CampaignSpec spec = parse_campaign(tiny_campaign("c", 1, 400.0, {0.001}));  // a run of about 20 s
@@ -203,14 +212,20 @@ TEST(SlurmBatchScript, SigtermToTheTaskShellCheckpointsTheRun) {
   while (!fs::exists(d + "/progress.json") && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(60))
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   ASSERT_TRUE(fs::exists(d + "/progress.json")) << "the run did not start";
-  ::kill(task, SIGTERM);
+  ::kill(task, sig);  // only the batch shell is signalled, as sbatch --signal=B: does
   EXPECT_EQ(wait_exit(task), 0);
-  EXPECT_EQ(read_text(d + "/exit_status"), "143 7_0\n");  // stopped by SIGTERM, after its checkpoint
+  EXPECT_EQ(read_text(d + "/exit_status"), "143 7_0 " + name + "\n");  // stopped by SIGTERM, after its checkpoint
   EXPECT_TRUE(fs::exists(d + "/checkpoint.bin"));
   EXPECT_FALSE(fs::exists(d + "/summary.json"));
   EXPECT_FALSE(fs::exists(store.job_dir(jobs[1].id) + "/exit_status"));  // the task stopped, not reached
   EXPECT_TRUE(can_resume(d));
 }
+
+TEST(SlurmBatchScript, TimeLimitWarningToTheTaskShellCheckpointsTheRunAndIsRecorded) {
+  signal_stops_the_task_and_checkpoints(SIGUSR1, "USR1");
+}
+
+TEST(SlurmBatchScript, SigtermToTheTaskShellCheckpointsTheRun) { signal_stops_the_task_and_checkpoints(SIGTERM, "TERM"); }
 
 }  // namespace
 }  // namespace grains::campaign
