@@ -9,8 +9,8 @@ add_library(grains_analysis
   banding.cpp
   report.cpp
   plot.cpp
-  plot/figure.cpp
-  plot/constitutive.cpp
+  plot/gnuplot.cpp
+  plot/curves.cpp
   plot/distributions.cpp
 )
 target_include_directories(grains_analysis PUBLIC ${CMAKE_SOURCE_DIR})

@@ -58,21 +58,12 @@ std::size_t max_array_size() {
   return 1001;
 }
 
-// The exit status the task recorded for this job ("<status> <array job id>_<task>[ <signal>]",
-// the signal being the one the task shell had while the run was going: USR1, the time-limit
-// warning; TERM; INT), when the record is that task's (one left by an earlier submission's task
-// does not count).
-struct TaskExit {
-  int rc = 0;
-  std::string signal;
-};
+// The exit status the task recorded for this job, when the record is that task's.
 std::optional<TaskExit> read_exit_status(const std::string& dir, const std::string& task) {
   std::ifstream in(dir + "/" + job_files::exit_status);
-  TaskExit e;
-  std::string by;
-  if (!(in >> e.rc >> by) || by != task) return std::nullopt;
-  in >> e.signal;
-  return e;
+  std::stringstream text;
+  text << in.rdbuf();
+  return parse_task_exit(text.str(), task);
 }
 
 void write_text(const std::string& path, const std::string& text) { write_file_atomically(path, text); }
@@ -131,7 +122,7 @@ std::string slurm_batch_script(const std::string& campaign, const std::string& t
     << "child=\n"
     << "stop=0\n"
     << "signal=\n"
-    << "on_signal() { stop=1; signal=$1; if [ -n \"$child\" ]; then kill -TERM \"$child\" 2>/dev/null; fi; }\n"
+    << "on_signal() { stop=1; signal=${signal:-$1}; if [ -n \"$child\" ]; then kill -TERM \"$child\" 2>/dev/null; fi; }\n"
     << "trap 'on_signal USR1' USR1   # the time-limit warning (sbatch --signal)\n"
     << "trap 'on_signal TERM' TERM\n"
     << "trap 'on_signal INT' INT\n"
@@ -150,7 +141,11 @@ std::string slurm_batch_script(const std::string& campaign, const std::string& t
     << job_files::progress << "\" --checkpoint-minutes " << o.checkpoint_minutes << " > \"$dir/" << job_files::stdout_log
     << "\" 2> \"$dir/" << job_files::stderr_log << "\" &\n"
     << "  child=$!\n"
+    << "  [ \"$stop\" = 1 ] && kill -TERM \"$child\" 2>/dev/null   # a signal before child was set\n"
+    << "  # A trapped signal ends wait early (status 128 + signal); wait again until the run has\n"
+    << "  # ended, then once more: bash keeps a reaped child's status for it.\n"
     << "  while :; do wait \"$child\"; rc=$?; kill -0 \"$child\" 2>/dev/null || break; done\n"
+    << "  wait \"$child\" 2>/dev/null; last=$?; [ \"$last\" != 127 ] && rc=$last\n"
     << "  child=\n"
     << "  echo \"$rc $TASK${signal:+ $signal}\" > \"$dir/" << job_files::exit_status << ".tmp\" && mv -f \"$dir/" << job_files::exit_status
     << ".tmp\" \"$dir/" << job_files::exit_status << "\"\n"
@@ -189,6 +184,15 @@ std::string slurm_state_cause(const std::string& state) {
       {"OUT_OF_MEMORY", "memory limit"}};
   const auto c = causes.find(state);
   return c == causes.end() ? "" : c->second;
+}
+
+std::optional<TaskExit> parse_task_exit(const std::string& text, const std::string& task) {
+  std::istringstream in(text);
+  TaskExit e;
+  std::string by;
+  if (!(in >> e.rc >> by) || by != task) return std::nullopt;
+  in >> e.signal;  // absent in a record without a signal (and in those of grains before USR1)
+  return e;
 }
 
 std::string slurm_stop_cause(const std::string& state, const std::string& task_signal) {

@@ -72,6 +72,15 @@ bool slurm_state_final(const std::string& state);
 // What a final sacct state says stopped a task ("CANCELLED": "scancel", "TIMEOUT": "time
 // limit", ...); "" for states that name no cause (COMPLETED, FAILED) or are not final.
 std::string slurm_state_cause(const std::string& state);
+// A task's record of a job's run, its exit_status file: "<exit status> <array job id>_<task>[
+// <signal>]", the signal being the first the task shell had while the run was going (USR1: the
+// time-limit warning; TERM; INT). nullopt when the record is not the given task's (one left by an
+// earlier submission's task does not count) or cannot be read.
+struct TaskExit {
+  int rc = 0;
+  std::string signal;
+};
+std::optional<TaskExit> parse_task_exit(const std::string& text, const std::string& task);
 // What stopped a run, for collect's note: sacct's cause with its state ("scancel; sacct:
 // CANCELLED"), else the time limit when the task recorded its warning signal (USR1, from
 // sbatch --signal=B:USR1@S); "" when neither says.

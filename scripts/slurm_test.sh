@@ -149,8 +149,7 @@ done
 step "a real time limit: --time 1 --signal-seconds 40 on a run of minutes"
 # slurmctld sends the warning (SIGUSR1 to the task shell, sbatch --signal=B:USR1@40) at one of
 # its periodic checks after the limit less 40 s; the run checkpoints and the task ends by itself
-# before the limit (sacct: COMPLETED), or is killed at it (sacct: TIMEOUT). Either way collect's
-# note must name the time limit.
+# before the limit (sacct: COMPLETED). Collect's note must name the time limit.
 sed -e 's/"name": "slurm_check"/"name": "slurm_time_limit"/' -e 's/"measure_strain": 0.5/"measure_strain": 20/' \
     -e 's/"values": \[0.0001, 0.0002\]/"values": [0.0001]/' -e 's/"seeds": 3/"seeds": 1/' "$C" > "$W/time_limit.json"
 "$GRAINS" campaign submit "$W/time_limit.json" --slurm --db "$CLUSTER" --time 1 --signal-seconds 40 > /dev/null
@@ -160,9 +159,15 @@ tl_job=$(sqlite3 "$CLUSTER" "SELECT job_id FROM campaign_jobs WHERE campaign = '
 [ "$(sqlite3 "$CLUSTER" "SELECT state FROM jobs WHERE job_id = '$tl_job'")" = pending ] \
   || fail "the job stopped by the time limit should be pending (to resume)"
 [ -f "$W/cluster/store.jobs/$tl_job/checkpoint.bin" ] || fail "the job stopped by the time limit has no checkpoint"
+# slurmctld checks time limits every 30 s, so the warning comes 20-50 s into the task, before the
+# limit: the run must have had it (the record's third field), not only SLURM's kill at the limit.
+record=$(cat "$W/cluster/store.jobs/$tl_job/exit_status")
+echo "  its task's record: $record"
+[ "$(echo "$record" | awk '{print $1 " " $3}')" = "143 USR1" ] \
+  || fail "the run should have had the time-limit warning (SIGUSR1) and checkpointed (exit 143): $record"
 note=$(sqlite3 "$CLUSTER" "SELECT error FROM job_runs WHERE job_id = '$tl_job' AND outcome = 'interrupted'")
 echo "  its run's note: $note"
-echo "$note" | grep -Eq "time limit: the task had its warning signal|time limit; sacct: TIMEOUT" \
+echo "$note" | grep -q "time limit: the task had its warning signal" \
   || fail "the run stopped by the time limit should say so: $note"
 
 step "a failing run: its error and attempt count are kept"

@@ -1,13 +1,15 @@
-// Figures of distributions: the fixed-volume time series and their histograms with the one- and
-// two-Gaussian fits (Fig. 1f, bistability), and a job's banding profile in space-time (Figs. 2a, 3a).
+// Figures of distributions: time series and their histograms with the one- and two-Gaussian fits
+// (Fig. 1f: Sigma_xy at fixed volume, bistability; Fig. 1e: the held Sigma_yy of a fixed-stress
+// run), and a job's banding profile in space-time (Figs. 2a, 3a).
 #include <algorithm>
 #include <cmath>
 #include <sstream>
 
 #include "analysis/banding.hpp"
 #include "analysis/bistability.hpp"
-#include "analysis/plot/figure.hpp"
+#include "analysis/dataset.hpp"
 #include "analysis/plot/figures.hpp"
+#include "analysis/plot/gnuplot.hpp"
 #include "core/error.hpp"
 
 namespace grains::analysis::figures {

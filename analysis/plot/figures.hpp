@@ -1,9 +1,12 @@
 #pragma once
 // The figures of grains plot (analysis/plot.hpp lists them), one function each; make_plot
 // dispatches on PlotOptions::figure.
-//   constitutive.cpp   mu_I, phi_I, mu_J, phi_J, fixed_rate, flow_curves (with the slope windows)
-//   distributions.cpp  histograms, timeseries (fixed-volume bistability), spacetime (banding)
+//   curves.cpp         mu_I, phi_I, mu_J, phi_J, fixed_rate, flow_curves (with the slope windows)
+//   distributions.cpp  histograms and timeseries (the fixed-volume bistability, Fig. 1f; the held
+//                      Sigma_yy of a fixed-stress run, Fig. 1e), spacetime (banding)
+//   gnuplot.hpp        the Figure they draw on, colours, number formats
 #include "analysis/constitutive.hpp"
+#include "analysis/dataset.hpp"
 #include "analysis/plot.hpp"
 #include "campaign/store.hpp"
 

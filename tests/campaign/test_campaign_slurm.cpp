@@ -1,7 +1,8 @@
 // The SLURM back end's parts that need no cluster: sbatch --time forms, all-or-nothing claims
-// for a submission, and the batch script itself, run by bash as an array task would be (its
-// jobs run, their exit status is recorded, a SIGTERM to the task's shell reaches the run, which
-// checkpoints). The whole path against a real slurmctld + slurmd is scripts/slurm_test.sh.
+// for a submission, the causes collect names, and the batch script itself, run by bash as an
+// array task would be (its jobs run, their exit status is recorded; the time-limit warning
+// SIGUSR1 or scancel's SIGTERM to the task's shell reaches the run, which checkpoints, and is
+// recorded). The whole path against a real slurmctld + slurmd is scripts/slurm_test.sh.
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -77,6 +78,20 @@ TEST(SlurmCollect, FinalAccountingStatesNameTheirCauseAndOthersNone) {
   EXPECT_EQ(slurm_stop_cause("", "USR1"), "time limit: the task had its warning signal, sbatch --signal=B:USR1");
   EXPECT_EQ(slurm_stop_cause("COMPLETED", "TERM"), "");  // SIGTERM alone: scancel, preemption, ...
   EXPECT_EQ(slurm_stop_cause("", ""), "");
+}
+
+TEST(SlurmCollect, TaskRecordsAreReadWithAndWithoutTheirSignal) {
+  const std::optional<TaskExit> usr1 = parse_task_exit("143 7_0 USR1\n", "7_0");
+  ASSERT_TRUE(usr1);
+  EXPECT_EQ(usr1->rc, 143);
+  EXPECT_EQ(usr1->signal, "USR1");
+  const std::optional<TaskExit> done = parse_task_exit("0 7_1\n", "7_1");  // no signal, as before USR1
+  ASSERT_TRUE(done);
+  EXPECT_EQ(done->rc, 0);
+  EXPECT_EQ(done->signal, "");
+  EXPECT_FALSE(parse_task_exit("0 6_1\n", "7_1"));  // an earlier submission's task's record
+  EXPECT_FALSE(parse_task_exit("", "7_1"));
+  EXPECT_FALSE(parse_task_exit("garbage", "7_1"));
 }
 
 TEST(SlurmSubmit, ClaimsForASubmissionAreAllOrNothing) {

@@ -1,10 +1,11 @@
-#include "analysis/plot/figure.hpp"
+#include "analysis/plot/gnuplot.hpp"
 
 #include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <iomanip>
 

@@ -2,7 +2,6 @@
 // The gnuplot plumbing the figures of grains plot share: a Figure (its data files, its script,
 // rendering by gnuplot into PNG or SVG), number formatting, the colour ramps and the columns of
 // a constitutive curve's data file. Internal to analysis/plot/.
-#include <filesystem>
 #include <sstream>
 #include <string>
 #include <vector>

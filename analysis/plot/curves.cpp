@@ -6,8 +6,9 @@
 #include <numbers>
 #include <sstream>
 
-#include "analysis/plot/figure.hpp"
+#include "analysis/dataset.hpp"
 #include "analysis/plot/figures.hpp"
+#include "analysis/plot/gnuplot.hpp"
 #include "analysis/reconstruction.hpp"
 #include "analysis/slopes.hpp"
 #include "core/error.hpp"
