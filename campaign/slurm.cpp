@@ -89,9 +89,18 @@ ProcessIdentity slurm_owner(long array_job_id, int task) {
 
 bool is_slurm_owner(const ProcessIdentity& owner) { return owner.host.rfind(kOwnerPrefix, 0) == 0; }
 
+std::string slurm_stops_dir(const std::string& jobs_dir) { return jobs_dir + "/slurm/stops"; }
+
+std::optional<std::string> read_task_stop(const std::string& stops_dir, const std::string& task) {
+  std::ifstream in(stops_dir + "/" + task);
+  std::string signal;
+  if (!in || !(in >> signal)) return std::nullopt;
+  return signal;
+}
+
 std::string slurm_batch_script(const std::string& campaign, const std::string& tasks_file, const std::string& jobs_dir,
-                               const std::string& points_dir, const std::string& log_pattern, std::size_t tasks,
-                               const SlurmOptions& o) {
+                               const std::string& points_dir, const std::string& stops_dir, const std::string& log_pattern,
+                               std::size_t tasks, const SlurmOptions& o) {
   std::ostringstream s;
   s << "#!/bin/bash\n"
     << "# Written by `grains campaign submit` for campaign " << campaign << ". Each array task runs the jobs on its\n"
@@ -117,6 +126,7 @@ std::string slurm_batch_script(const std::string& campaign, const std::string& t
     << "JOBS=" << shell_quote(jobs_dir) << "\n"
     << "POINTS=" << shell_quote(points_dir) << "\n"
     << "TASKS=" << shell_quote(tasks_file) << "\n"
+    << "STOPS=" << shell_quote(stops_dir) << "\n"
     << "TASK=${SLURM_ARRAY_JOB_ID}_${SLURM_ARRAY_TASK_ID}\n"
     << "entries=$(sed -n \"$(( SLURM_ARRAY_TASK_ID + 1 ))p\" \"$TASKS\")\n"
     << "child=\n"
@@ -150,7 +160,12 @@ std::string slurm_batch_script(const std::string& campaign, const std::string& t
     << "  echo \"$rc $TASK${signal:+ $signal}\" > \"$dir/" << job_files::exit_status << ".tmp\" && mv -f \"$dir/" << job_files::exit_status
     << ".tmp\" \"$dir/" << job_files::exit_status << "\"\n"
     << "  echo \"$(date -u +%Y-%m-%dT%H:%M:%SZ) task $TASK: job $id exit status $rc\"\n"
-    << "done\n";
+    << "done\n"
+    << "# A task a signal stopped says which, for the jobs of its line it did not reach.\n"
+    << "if [ \"$stop\" = 1 ]; then\n"
+    << "  mkdir -p \"$STOPS\" && echo \"$signal\" > \"$STOPS/$TASK.tmp\" && mv -f \"$STOPS/$TASK.tmp\" \"$STOPS/$TASK\"\n"
+    << "  echo \"$(date -u +%Y-%m-%dT%H:%M:%SZ) task $TASK: stopped by SIG$signal\"\n"
+    << "fi\n";
   return s.str();
 }
 
@@ -203,6 +218,19 @@ std::string slurm_stop_cause(const std::string& state, const std::string& task_s
   return "";
 }
 
+std::string slurm_unrecorded_note(const std::string& task, const std::optional<std::string>& task_stop,
+                                  const std::string& state) {
+  const std::string sacct = state.empty() ? "" : "; sacct: " + state;
+  if (task_stop) {
+    const std::string known = slurm_stop_cause(state, *task_stop);
+    return "SLURM task " + task + " stopped before it reached this job (" +
+           (known.empty() ? "SIG" + *task_stop + " to the task" + sacct : known) + ")";
+  }
+  const std::string known = slurm_stop_cause(state, "");
+  return "SLURM task " + task + " ended before this run did (" +
+         (known.empty() ? "time limit, scancel or node failure" + sacct : known) + ")";
+}
+
 std::optional<std::map<std::pair<long, int>, std::string>> slurm_accounting(const std::vector<long>& ids) {
   if (ids.empty()) return std::map<std::pair<long, int>, std::string>{};
   std::string list;
@@ -237,6 +265,7 @@ CollectReport collect_from_slurm(Store& store, const CampaignSpec& spec, std::os
   if (held.empty()) return rep;
   const auto queue = slurm_queue();  // before any directory is read: a task it lists may still be writing
   const auto runs = store.open_runs();
+  const std::string stops_dir = slurm_stops_dir(fs::absolute(store.jobs_dir()).lexically_normal().string());
   // sacct's final state of a task that left the queue, asked once and only when one did: it says
   // which of time limit, scancel, node failure or memory ended it ("" without accounting).
   bool asked = false;
@@ -289,12 +318,7 @@ CollectReport collect_from_slurm(Store& store, const CampaignSpec& spec, std::os
     const std::string state = final_state(h);
     const std::string known = slurm_stop_cause(state, task_exit ? task_exit->signal : "");
     if (!task_exit) {
-      interrupted.push_back({job, h.owner, std::nullopt,
-                             "SLURM task " + task + " ended before this run did (" +
-                                 (!known.empty()   ? known
-                                  : state.empty() ? "time limit, scancel or node failure"
-                                                  : "time limit, scancel or node failure; sacct: " + state) +
-                                 ")"});
+      interrupted.push_back({job, h.owner, std::nullopt, slurm_unrecorded_note(task, read_task_stop(stops_dir, task), state)});
     } else if (grains::exit_code::is_interrupted(task_exit->rc)) {
       interrupted.push_back({job, h.owner, task_exit->rc,
                              "SLURM task " + task + " stopped it (" +
@@ -375,7 +399,8 @@ SubmitReport submit_to_slurm(Store& store, const CampaignSpec& spec, const Slurm
       for (const auto& [point, job] : points)
         write_text(points_dir + "/" + point + ".json", runnable_scene(store.job_scene(job), o.threads_per_job).dump(2) + "\n");
       write_text(base + ".tasks", lines.str());
-      const std::string script = slurm_batch_script(spec.name, base + ".tasks", jobs_dir, points_dir, base + "_%A_%a.log", tasks, o);
+      const std::string script =
+          slurm_batch_script(spec.name, base + ".tasks", jobs_dir, points_dir, slurm_stops_dir(jobs_dir), base + "_%A_%a.log", tasks, o);
       write_text(base + ".sbatch", script);
     };
     if (o.dry_run) {

@@ -53,12 +53,19 @@ struct SubmitReport {
   std::vector<std::string> scripts;
 };
 
+// Where the array tasks of a store (its jobs directory) leave their stop records: a task that a
+// signal stopped writes the signal's name (USR1, TERM, INT) into <stops dir>/<array job id>_<task>,
+// so collect can name what stopped it for the jobs of its line that it had not reached.
+std::string slurm_stops_dir(const std::string& jobs_dir);
+// The stop record of a task ("7_0"): the signal's name, nullopt when the task left none.
+std::optional<std::string> read_task_stop(const std::string& stops_dir, const std::string& task);
+
 // The batch script of one array (exposed for tests and --dry-run).
 // tasks_file: one line per array task, "job id:seed:state point" per job; points_dir: the
-// runnable scene of each state point, <state point id>.json.
+// runnable scene of each state point, <state point id>.json; stops_dir: slurm_stops_dir.
 std::string slurm_batch_script(const std::string& campaign, const std::string& tasks_file, const std::string& jobs_dir,
-                               const std::string& points_dir, const std::string& log_pattern, std::size_t tasks,
-                               const SlurmOptions& o);
+                               const std::string& points_dir, const std::string& stops_dir, const std::string& log_pattern,
+                               std::size_t tasks, const SlurmOptions& o);
 
 SubmitReport submit_to_slurm(Store& store, const CampaignSpec& spec, const SlurmOptions& options, std::ostream& log);
 CollectReport collect_from_slurm(Store& store, const CampaignSpec& spec, std::ostream* log);
@@ -85,6 +92,12 @@ std::optional<TaskExit> parse_task_exit(const std::string& text, const std::stri
 // CANCELLED"), else the time limit when the task recorded its warning signal (USR1, from
 // sbatch --signal=B:USR1@S); "" when neither says.
 std::string slurm_stop_cause(const std::string& state, const std::string& task_signal);
+// Collect's note for a job of a task's line that has no record of its run: with the task's stop
+// record, the task stopped before it reached the job (and the signal or sacct names why); without
+// one, the task ended before the run did (killed at the limit, a node failure...), and sacct's
+// final state names the cause where it can, else the note lists the possible ones.
+std::string slurm_unrecorded_note(const std::string& task, const std::optional<std::string>& task_stop,
+                                  const std::string& state);
 // sacct's final states of the given array jobs' tasks, or nullopt when accounting is off.
 std::optional<std::map<std::pair<long, int>, std::string>> slurm_accounting(const std::vector<long>& array_job_ids);
 

@@ -6,7 +6,7 @@
 # checks that `campaign status` reports sacct's final states of the ended tasks, collects, submits again (only what is unfinished; the cancelled run resumes from
 # its checkpoint), collects, and checks that the store holds exactly the local results, bit for
 # bit, with PRAGMA integrity_check clean. Then a run stopped by a real time limit (--time 1): its
-# note names the time limit. Then a campaign whose run fails: the failure is
+# note names the time limit, and so does the note of the job its task did not reach. Then a campaign whose run fails: the failure is
 # recorded with its error and attempt count. Stops the daemons it started. Fails (never skips)
 # when SLURM cannot start, with the reason. Needs root. Called by .ci/run.
 # Usage: scripts/slurm_test.sh [--keep]   (--keep: leave the work directory for inspection)
@@ -146,18 +146,27 @@ for db in "$LOCAL" "$CLUSTER"; do
   [ "$(sqlite3 "$db" "PRAGMA integrity_check")" = ok ] || fail "PRAGMA integrity_check of $db"
 done
 
-step "a real time limit: --time 1 --signal-seconds 40 on a run of minutes"
+step "a real time limit: --time 1 --signal-seconds 40 on a task of two runs of minutes"
 # slurmctld sends the warning (SIGUSR1 to the task shell, sbatch --signal=B:USR1@40) at one of
-# its periodic checks after the limit less 40 s; the run checkpoints and the task ends by itself
-# before the limit (sacct: COMPLETED). Collect's note must name the time limit.
+# its periodic checks after the limit less 40 s; the first run checkpoints, the task ends by
+# itself before the limit (sacct: COMPLETED) and leaves its stop record. Collect's notes must
+# name the time limit for both jobs: the one it stopped and the one it did not reach.
 sed -e 's/"name": "slurm_check"/"name": "slurm_time_limit"/' -e 's/"measure_strain": 0.5/"measure_strain": 20/' \
-    -e 's/"values": \[0.0001, 0.0002\]/"values": [0.0001]/' -e 's/"seeds": 3/"seeds": 1/' "$C" > "$W/time_limit.json"
-"$GRAINS" campaign submit "$W/time_limit.json" --slurm --db "$CLUSTER" --time 1 --signal-seconds 40 > /dev/null
+    -e 's/"values": \[0.0001, 0.0002\]/"values": [0.0001]/' -e 's/"seeds": 3/"seeds": 2/' "$C" > "$W/time_limit.json"
+"$GRAINS" campaign submit "$W/time_limit.json" --slurm --db "$CLUSTER" --jobs-per-task 2 --time 1 --signal-seconds 40 > /dev/null
 wait_queue_empty
 "$GRAINS" campaign collect "$W/time_limit.json" --db "$CLUSTER" > /dev/null
-tl_job=$(sqlite3 "$CLUSTER" "SELECT job_id FROM campaign_jobs WHERE campaign = 'slurm_time_limit'")
-[ "$(sqlite3 "$CLUSTER" "SELECT state FROM jobs WHERE job_id = '$tl_job'")" = pending ] \
-  || fail "the job stopped by the time limit should be pending (to resume)"
+tl_jobs=$(sqlite3 "$CLUSTER" "SELECT job_id FROM campaign_jobs WHERE campaign = 'slurm_time_limit'")
+[ "$(echo "$tl_jobs" | wc -l)" = 2 ] || fail "the time-limit campaign should have 2 jobs: $tl_jobs"
+tl_job= unreached_job=
+for j in $tl_jobs; do
+  if [ -f "$W/cluster/store.jobs/$j/exit_status" ]; then tl_job=$j; else unreached_job=$j; fi
+done
+[ -n "$tl_job" ] && [ -n "$unreached_job" ] || fail "one job should have run (with a record) and one not: $tl_jobs"
+for j in $tl_job $unreached_job; do
+  [ "$(sqlite3 "$CLUSTER" "SELECT state FROM jobs WHERE job_id = '$j'")" = pending ] \
+    || fail "job ${j:0:12} of the task stopped by the time limit should be pending"
+done
 [ -f "$W/cluster/store.jobs/$tl_job/checkpoint.bin" ] || fail "the job stopped by the time limit has no checkpoint"
 # slurmctld checks time limits every 30 s, so the warning comes 20-50 s into the task, before the
 # limit: the run must have had it (the record's third field), not only SLURM's kill at the limit.
@@ -165,10 +174,17 @@ record=$(cat "$W/cluster/store.jobs/$tl_job/exit_status")
 echo "  its task's record: $record"
 [ "$(echo "$record" | awk '{print $1 " " $3}')" = "143 USR1" ] \
   || fail "the run should have had the time-limit warning (SIGUSR1) and checkpointed (exit 143): $record"
+task=$(echo "$record" | awk '{print $2}')
+[ "$(cat "$W/cluster/store.jobs/slurm/stops/$task" 2>/dev/null)" = USR1 ] \
+  || fail "task $task should have left its stop record (USR1) in store.jobs/slurm/stops"
 note=$(sqlite3 "$CLUSTER" "SELECT error FROM job_runs WHERE job_id = '$tl_job' AND outcome = 'interrupted'")
 echo "  its run's note: $note"
 echo "$note" | grep -q "time limit: the task had its warning signal" \
   || fail "the run stopped by the time limit should say so: $note"
+note=$(sqlite3 "$CLUSTER" "SELECT error FROM job_runs WHERE job_id = '$unreached_job' AND outcome = 'interrupted'")
+echo "  the unreached job's note: $note"
+echo "$note" | grep -q "stopped before it reached this job (time limit: the task had its warning signal" \
+  || fail "the job the task did not reach should name the time limit: $note"
 
 step "a failing run: its error and attempt count are kept"
 cat > "$W/failing.json" <<'EOF'

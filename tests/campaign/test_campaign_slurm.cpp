@@ -80,6 +80,27 @@ TEST(SlurmCollect, FinalAccountingStatesNameTheirCauseAndOthersNone) {
   EXPECT_EQ(slurm_stop_cause("", ""), "");
 }
 
+TEST(SlurmCollect, JobsATaskDidNotReachAreNamedFromItsStopRecord) {
+  EXPECT_EQ(slurm_unrecorded_note("7_0", std::string("USR1"), "COMPLETED"),
+            "SLURM task 7_0 stopped before it reached this job (time limit: the task had its warning signal, "
+            "sbatch --signal=B:USR1; sacct: COMPLETED)");
+  EXPECT_EQ(slurm_unrecorded_note("7_0", std::string("USR1"), ""),
+            "SLURM task 7_0 stopped before it reached this job (time limit: the task had its warning signal, "
+            "sbatch --signal=B:USR1)");
+  // sacct's cause comes first; a TERM without one is named as the signal it was.
+  EXPECT_EQ(slurm_unrecorded_note("7_0", std::string("TERM"), "CANCELLED"),
+            "SLURM task 7_0 stopped before it reached this job (scancel; sacct: CANCELLED)");
+  EXPECT_EQ(slurm_unrecorded_note("7_0", std::string("TERM"), "COMPLETED"),
+            "SLURM task 7_0 stopped before it reached this job (SIGTERM to the task; sacct: COMPLETED)");
+  // No stop record: the task ended before the run did, for a cause only sacct can name.
+  EXPECT_EQ(slurm_unrecorded_note("7_0", std::nullopt, "TIMEOUT"),
+            "SLURM task 7_0 ended before this run did (time limit; sacct: TIMEOUT)");
+  EXPECT_EQ(slurm_unrecorded_note("7_0", std::nullopt, ""),
+            "SLURM task 7_0 ended before this run did (time limit, scancel or node failure)");
+  EXPECT_EQ(slurm_unrecorded_note("7_0", std::nullopt, "COMPLETED"),
+            "SLURM task 7_0 ended before this run did (time limit, scancel or node failure; sacct: COMPLETED)");
+}
+
 TEST(SlurmCollect, TaskRecordsAreReadWithAndWithoutTheirSignal) {
   const std::optional<TaskExit> usr1 = parse_task_exit("143 7_0 USR1\n", "7_0");
   ASSERT_TRUE(usr1);
@@ -171,7 +192,7 @@ ScriptSetup write_script(Store& store, const ScratchDir& dir, const CampaignSpec
   o.executable = GRAINS_EXE;
   o.checkpoint_minutes = 5;
   s.script = dir.path("task.sbatch");
-  std::ofstream(s.script) << slurm_batch_script(spec.name, tasks_file, s.jobs_dir, points, dir.path("%A_%a.log"), 2, o);
+  std::ofstream(s.script) << slurm_batch_script(spec.name, tasks_file, s.jobs_dir, points, slurm_stops_dir(s.jobs_dir), dir.path("%A_%a.log"), 2, o);
   return s;
 }
 
@@ -197,6 +218,7 @@ TEST(SlurmBatchScript, RunsItsLineOfJobsAndRecordsEachExitStatus) {
     EXPECT_EQ(job_id(scene), jobs[k].id);
   }
   for (int k : {0, 1}) EXPECT_FALSE(fs::exists(store.job_dir(jobs[k].id)));  // task 0's
+  EXPECT_FALSE(read_task_stop(slurm_stops_dir(s.jobs_dir), "7_1"));  // no signal, no stop record
   // A finished job is not run again: its exit status is not rewritten.
   fs::remove(store.job_dir(jobs[2].id) + "/exit_status");
   ASSERT_EQ(wait_exit(start_task(s.script, 1)), 0);
@@ -233,6 +255,9 @@ void signal_stops_the_task_and_checkpoints(int sig, const std::string& name) {
   EXPECT_TRUE(fs::exists(d + "/checkpoint.bin"));
   EXPECT_FALSE(fs::exists(d + "/summary.json"));
   EXPECT_FALSE(fs::exists(store.job_dir(jobs[1].id) + "/exit_status"));  // the task stopped, not reached
+  // ... and its stop record says which signal stopped it, for the job it did not reach.
+  EXPECT_EQ(read_task_stop(slurm_stops_dir(s.jobs_dir), "7_0"), std::optional<std::string>(name));
+  EXPECT_FALSE(read_task_stop(slurm_stops_dir(s.jobs_dir), "7_1"));
   EXPECT_TRUE(can_resume(d));
 }
 
