@@ -181,10 +181,15 @@ std::vector<Section> slope_sections(campaign::Store& store, const AnalysisOption
   win.name = "windows";
   win.title = "windows of " + X + " where a slope has one sign (pink: " + dmu + " < 0 at fixed sigma_yy; green: " + dphi +
               " > 0 at fixed shear_rate)";
-  win.columns = {"derivative", "at_fixed", "value", "sign", X + "_lo", X + "_hi", "intervals", "significant_intervals"};
+  win.columns = {"derivative", "at_fixed", "value", "sign", X + "_lo", X + "_hi", "intervals", "significant_intervals",
+                 "holm_p", "tested"};
   for (const Window& w : a.windows)
     win.rows.push_back({Cell::str(w.derivative), Cell::str(w.family), Cell::num(w.family_value), Cell::num(w.sign),
-                        Cell::num(w.x_lo), Cell::num(w.x_hi), Cell::num(w.intervals), Cell::num(w.significant_intervals)});
+                        Cell::num(w.x_lo), Cell::num(w.x_hi), Cell::num(w.intervals), Cell::num(w.significant_intervals),
+                        Cell::num(w.holm_p), Cell::num(w.tested)});
+  win.notes.push_back("holm_p: the smallest Holm-adjusted one-sided p-value of the window's intervals, among all "
+                      "`tested` intervals of its derivative at that kind of fixed quantity (every curve's); a window "
+                      "holds at family-wise error 5% when holm_p < 0.05");
   auto count = [&](const std::string& d, const char* family, int sign) {
     int n = 0;
     for (const Window& w : a.windows) n += w.derivative == d && w.family == family && w.sign == sign;

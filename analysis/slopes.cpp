@@ -48,6 +48,27 @@ std::vector<double> crossings(const std::vector<double>& lg, const std::vector<d
 
 }  // namespace
 
+double one_sided_p(const Value& slope, int sign) {
+  const double m = sign * slope.mean, e = slope.stderr_;
+  if (!std::isfinite(m) || !std::isfinite(e) || e < 0) return 1.0;
+  if (e == 0) return m > 0 ? 0.0 : 1.0;
+  return 0.5 * std::erfc(m / e / std::sqrt(2.0));
+}
+
+std::vector<double> holm_adjust(const std::vector<double>& p) {
+  const std::size_t m = p.size();
+  std::vector<std::size_t> order(m);
+  for (std::size_t k = 0; k < m; ++k) order[k] = k;
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return p[a] < p[b]; });
+  std::vector<double> out(m);
+  double running = 0;
+  for (std::size_t j = 0; j < m; ++j) {
+    running = std::max(running, std::min(1.0, static_cast<double>(m - j) * p[order[j]]));
+    out[order[j]] = running;
+  }
+  return out;
+}
+
 std::vector<Slope> finite_difference_slopes(const std::vector<Value>& x, const std::vector<Value>& y) {
   std::vector<Slope> out;
   for (std::size_t k = 0; k + 1 < std::min(x.size(), y.size()); ++k) {
@@ -124,6 +145,24 @@ SlopeAnalysis analyse_slopes(const std::vector<FixedStressCurve>& curves, const 
   for (const FixedRateLine& l : lines) {
     if (l.points.size() < 2) continue;
     add("shear_rate", l.shear_rate, dphi, l.points, &StatePoint::phi, {+1, -1});
+  }
+  // Each window's family-wise p: Holm over every interval of its derivative and kind of curve,
+  // tested one-sided for its sign; the window's is the smallest of its own intervals'.
+  for (Window& w : a.windows) {
+    std::vector<double> p;
+    std::vector<bool> own;
+    for (const SlopeSet& set : a.sets) {
+      if (set.derivative != w.derivative || set.family != w.family) continue;
+      for (const Slope& s : set.slopes) {
+        p.push_back(one_sided_p(s.slope, w.sign));
+        const double lo = std::min(s.x_lo, s.x_hi), hi = std::max(s.x_lo, s.x_hi);
+        own.push_back(set.family_value == w.family_value && s.sign == w.sign && lo >= w.x_lo && hi <= w.x_hi);
+      }
+    }
+    const std::vector<double> adjusted = holm_adjust(p);
+    w.tested = static_cast<int>(p.size());
+    for (std::size_t k = 0; k < p.size(); ++k)
+      if (own[k]) w.holm_p = std::min(w.holm_p, adjusted[k]);
   }
   return a;
 }

@@ -34,7 +34,20 @@ struct Window {
   double x_lo = 0, x_hi = 0;  // range of I (or J) covered by consecutive intervals of that sign
   int intervals = 0;
   int significant_intervals = 0;  // of them, with |slope| > 2 stderr
+  // The family-wise evidence, with every interval tested counted (look-elsewhere): the smallest
+  // Holm-adjusted one-sided p-value of the window's intervals, in the family of all intervals of
+  // this derivative at this kind of fixed quantity (every curve's), tested for this sign. The
+  // window holds at family-wise error 5% when holm_p < 0.05. 1 when its intervals have no error.
+  double holm_p = 1;
+  int tested = 0;  // the size of that family
 };
+// One-sided p-value of "the slope has the sign `sign`" against a slope of zero: 1 - Phi(sign *
+// mean / stderr), Gaussian errors. An exact slope (stderr 0) gives 0 or 1; no error at all, 1.
+double one_sided_p(const Value& slope, int sign);
+// Holm's step-down adjustment of p-values (family-wise error under any dependence between the
+// tests, as between neighbouring intervals sharing a point): sorted ascending, p_(j) x (m - j + 1),
+// made monotone and capped at 1; returned in the order given.
+std::vector<double> holm_adjust(const std::vector<double>& p);
 // Maximal runs of consecutive intervals whose slope has the sign `sign`.
 std::vector<Window> sign_windows(const std::vector<Slope>& slopes, int sign, const std::string& family,
                                  double family_value, const std::string& derivative);
@@ -48,7 +61,8 @@ struct SlopeSet {  // one curve's slopes of one derivative
 
 struct SlopeAnalysis {
   std::vector<SlopeSet> sets;     // dmu_dI and dphi_dI per Sigma_yy, dphi_dI per shear rate
-  std::vector<Window> windows;    // dmu_dI|Sigma < 0, dphi_dI|Sigma < 0 and > 0, dphi_dI|gdot > 0 and < 0
+  std::vector<Window> windows;    // dmu_dI|Sigma < 0, dphi_dI|Sigma < 0 and > 0, dphi_dI|gdot > 0 and < 0,
+                                  // each with its family-wise holm_p
 };
 // Against I (dry; derivatives "dmu_dI", "dphi_dI") or J (wet: "dmu_dJ", "dphi_dJ"; at fixed
 // Sigma_yy and at fixed rate both numbers are monotonic in each other, so the signs and the

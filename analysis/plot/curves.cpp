@@ -24,36 +24,47 @@ std::vector<FixedStressCurve> require_curves(campaign::Store& store, const PlotO
   return curves;
 }
 
-// Shaded windows: pink dmu/dI|Sigma < 0, green dphi/dI|gdot > 0, with their significance: a
-// window with at least one interval whose slope is beyond 2 standard errors is shaded solid
-// and labelled "k/n sig." at its foot; one with none is a pale outline labelled "n.s." (not significant).
+// Shaded windows: pink dmu/dI|Sigma < 0, green dphi/dI|gdot > 0, with their significance. A
+// window that holds family-wise (Holm-adjusted p < 0.05 among every interval tested for it) is
+// shaded solid and labelled "k/n sig., Holm p ..." at its foot; one with an interval beyond 2
+// standard errors that does not hold family-wise is shaded lighter, "k/n at 2σ, Holm p ..."; one
+// with none is a pale outline labelled "n.s." (not significant).
 // Windows of different curves may overlap: a label goes one row up from any label it would
-// cover (centres within 0.15 decade).
+// cover.
 void shade_windows(Figure& f, const SlopeAnalysis& a) {
   int id = 1, label = 1;
-  std::vector<std::pair<double, int>> placed;  // log10 of a label's centre, its row
+  struct PlacedLabel {
+    double centre, width;  // log10 of the centre; width in decades
+    int row;
+  };
+  std::vector<PlacedLabel> placed;
   for (const Window& w : a.windows) {
     const bool pink = (w.derivative == "dmu_dI" || w.derivative == "dmu_dJ") && w.family == "sigma_yy" && w.sign < 0;
     const bool green = (w.derivative == "dphi_dI" || w.derivative == "dphi_dJ") && w.family == "shear_rate" && w.sign > 0;
     if (!pink && !green) continue;
-    const bool significant = w.significant_intervals > 0;
+    const bool holds = w.holm_p < 0.05, significant = w.significant_intervals > 0;
     const char* colour = pink ? "#ffb6c1" : "#98fb98";
+    const std::string fill = holds ? "0.45 noborder" : significant ? "0.25 noborder" : "0.12 border lc rgb '" + std::string(colour) + "' dt 2";
     f.script() << "set object " << id++ << " rect from first " << num(w.x_lo) << ", graph 0 to first " << num(w.x_hi)
-               << ", graph 1 behind fc rgb '" << colour << "' fs transparent solid " << (significant ? "0.45 noborder" : "0.12 border lc rgb '" + std::string(colour) + "' dt 2")
-               << "\n";
+               << ", graph 1 behind fc rgb '" << colour << "' fs transparent solid " << fill << "\n";
     std::ostringstream t;
     if (significant)
-      t << w.significant_intervals << "/" << w.intervals << " sig.";
+      t << w.significant_intervals << "/" << w.intervals << (holds ? " sig." : " at 2σ") << ", Holm p "
+        << (w.holm_p < 1e-4 ? "< 0.0001" : (std::ostringstream() << std::setprecision(2) << w.holm_p).str());
     else
       t << "n.s.";
     const double centre = std::sqrt(w.x_lo * w.x_hi);
+    // Labels overlap when their centres are closer than half their widths together (about 0.02
+    // decade a character on these axes), or 0.15 decade.
+    const std::string text = t.str();
+    const double width = 0.02 * static_cast<double>(text.size());
     int row = 0;
-    while (std::any_of(placed.begin(), placed.end(), [&](const std::pair<double, int>& p) {
-      return p.second == row && std::fabs(p.first - std::log10(centre)) < 0.15;
+    while (std::any_of(placed.begin(), placed.end(), [&](const PlacedLabel& p) {
+      return p.row == row && std::fabs(p.centre - std::log10(centre)) < std::max(0.15, 0.5 * (p.width + width));
     }))
       ++row;
-    placed.emplace_back(std::log10(centre), row);
-    f.script() << "set label " << label++ << " '" << t.str() << "' at first " << num(centre) << ", graph "
+    placed.push_back({std::log10(centre), width, row});
+    f.script() << "set label " << label++ << " '" << text << "' at first " << num(centre) << ", graph "
                << num(0.03 + 0.045 * row) << " center font ',9' tc rgb '" << (pink ? "#c71585" : "#228b22") << "'\n";
   }
 }

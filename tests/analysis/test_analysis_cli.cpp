@@ -312,7 +312,7 @@ TEST(AnalysisCli, ReconstructionMatchesTheDirectRunsAndSlopesHaveTheModelsSigns)
   EXPECT_EQ(compared, 2);
   // Slopes: mu rises with I, phi falls with I at fixed Sigma_yy and at fixed rate: no pink, no green.
   ASSERT_EQ(cli(dir, {"analyse", db, "--what", "slopes", "--format", "csv", "--section", "windows"}, &out, &err), 0) << err;
-  EXPECT_EQ(out.rfind("derivative,at_fixed,value,sign,I_lo,I_hi,intervals,significant_intervals\n", 0), 0u) << out;
+  EXPECT_EQ(out.rfind("derivative,at_fixed,value,sign,I_lo,I_hi,intervals,significant_intervals,holm_p,tested\n", 0), 0u) << out;
   EXPECT_EQ(out.find("dmu_dI"), std::string::npos) << out;
   EXPECT_NE(out.find("dphi_dI,shear_rate,"), std::string::npos);
   EXPECT_EQ(out.find("dphi_dI,shear_rate,0.001,1,"), std::string::npos) << "no dphi/dI|gdot > 0 window: " << out;

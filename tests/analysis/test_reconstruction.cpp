@@ -255,6 +255,63 @@ TEST(Slopes, FiniteDifferencesAndTheirErrors) {
   EXPECT_NEAR(sx[0].slope.stderr_, 2.0 * 0.1, 1e-15);
 }
 
+TEST(Slopes, HolmAdjustmentAndOneSidedPValues) {
+  // Holm (1979): sorted 0.005, 0.01, 0.03, 0.04 -> 4 x 0.005, 3 x 0.01, 2 x 0.03, max(0.06, 0.04).
+  const std::vector<double> adj = holm_adjust({0.01, 0.04, 0.03, 0.005});
+  ASSERT_EQ(adj.size(), 4u);
+  EXPECT_NEAR(adj[0], 0.03, 1e-15);
+  EXPECT_NEAR(adj[1], 0.06, 1e-15);
+  EXPECT_NEAR(adj[2], 0.06, 1e-15);
+  EXPECT_NEAR(adj[3], 0.02, 1e-15);
+  EXPECT_EQ(holm_adjust({0.5, 0.9})[1], 1.0);  // capped at 1
+  // 1 - Phi(2) = 0.02275, 1 - Phi(2.6) = 0.004661 (tables); the other sign is the complement.
+  EXPECT_NEAR(one_sided_p({-2.0, 1.0}, -1), 0.0227501, 1e-6);
+  EXPECT_NEAR(one_sided_p({-2.6, 1.0}, -1), 0.0046612, 1e-6);
+  EXPECT_NEAR(one_sided_p({-2.6, 1.0}, +1), 1 - 0.0046612, 1e-6);
+  EXPECT_EQ(one_sided_p({-1.0, 0.0}, -1), 0.0);  // exact slopes
+  EXPECT_EQ(one_sided_p({-1.0, 0.0}, +1), 1.0);
+  EXPECT_EQ(one_sided_p({-1.0, NAN}, -1), 1.0);  // no error, no evidence
+}
+
+TEST(Slopes, ALoneTwoSigmaIntervalAmongManyDoesNotHoldFamilyWise) {
+  // Flat mu on four Sigma_yy curves of 11 rates (40 intervals), except one dip of 2.6 sigma on
+  // one curve: 2 sigma by itself, Holm p = 40 x 0.0047 > 0.05. A 10-sigma dip holds.
+  const std::vector<double> rates = log_grid(1e-5, 1e-3, 11);
+  const double e = 1e-3;  // mu's standard error at every point
+  for (const double dip : {2.6, 10.0}) {
+    std::vector<StatePoint> points;
+    for (const double sigma : {1e-3, 2e-3, 4e-3, 8e-3})
+      for (std::size_t k = 0; k < rates.size(); ++k) {
+        StatePoint p;
+        p.protocol = "fixed_normal_stress";
+        p.set_sigma_yy = sigma;
+        p.set_shear_rate = rates[k];
+        p.realisations = 3;
+        p.shear_rate = {rates[k], 0};
+        p.sigma_yy = {sigma, 0};
+        p.inertial_number = {rates[k] / std::sqrt(sigma), 0};
+        p.phi = {0.6 - 0.01 * std::log10(rates[k] / 1e-5), 1e-5};
+        // The slope between points 5 and 6 is -dip x its error (hypot of the two points' errors).
+        const double mu = 0.37 - (sigma == 2e-3 && k >= 6 ? dip * std::hypot(e, e) : 0.0);
+        p.mu = {mu, e};
+        p.sigma_xy = {mu * sigma, e * sigma};
+        points.push_back(p);
+      }
+    const SlopeAnalysis a = analyse_slopes(fixed_stress_curves(points), fixed_rate_lines(points));
+    int pink = 0;
+    for (const Window& w : a.windows) {
+      if (w.derivative != "dmu_dI" || w.sign != -1) continue;
+      EXPECT_EQ(w.tested, 40);
+      ++pink;
+      EXPECT_EQ(w.family_value, 2e-3);  // the flat curves' slopes are 0: no sign, no window
+      EXPECT_EQ(w.significant_intervals, 1);
+      if (dip == 2.6) EXPECT_NEAR(w.holm_p, 40 * 0.0046612, 1e-4);
+      else EXPECT_LT(w.holm_p, 1e-10);
+    }
+    EXPECT_EQ(pink, 1) << dip;
+  }
+}
+
 TEST(Slopes, WindowsWhereMuFallsWithI) {
   // mu(I) with a minimum at I = 0.01 on each curve: dmu/dI < 0 below it only.
   const std::vector<double> rates = log_grid(1e-5, 1e-2, 10);
@@ -275,6 +332,7 @@ TEST(Slopes, WindowsWhereMuFallsWithI) {
     EXPECT_GT(w.x_hi, 0.01 / 2.2);
     EXPECT_LT(w.x_hi, 0.01 * 2.2);
     EXPECT_GE(w.significant_intervals, 1);
+    EXPECT_LT(w.holm_p, 0.05) << "a real minimum holds family-wise";
   }
   EXPECT_EQ(pink, 2) << "one window per Sigma_yy curve";
   // phi falls with I at fixed Sigma_yy everywhere, and with I at fixed rate (compression) too.
