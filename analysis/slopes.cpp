@@ -80,7 +80,10 @@ std::vector<Slope> finite_difference_slopes(const std::vector<Value>& x, const s
     s.x_mid = s.x_lo > 0 && s.x_hi > 0 ? std::sqrt(s.x_lo * s.x_hi) : 0.5 * (s.x_lo + s.x_hi);
     s.slope.mean = (y[k + 1].mean - y[k].mean) / dx;
     // d slope / d y = +-1/dx; d slope / d x = +-slope/dx.
-    const double ey = std::hypot(err(y[k].stderr_), err(y[k + 1].stderr_));
+    // A missing error of y (NaN: one realisation under the scatter rule) leaves the slope's
+    // error unknown (NaN: not significant, no family-wise evidence), never zero; one of x
+    // counts as none.
+    const double ey = std::hypot(std::fabs(y[k].stderr_), std::fabs(y[k + 1].stderr_));
     const double ex = std::hypot(err(x[k].stderr_), err(x[k + 1].stderr_));
     s.slope.stderr_ = std::hypot(ey, s.slope.mean * ex) / std::fabs(dx);
     s.sign = s.slope.mean > 0 ? 1 : (s.slope.mean < 0 ? -1 : 0);
@@ -123,6 +126,7 @@ SlopeAnalysis analyse_slopes(const std::vector<FixedStressCurve>& curves, const 
                              RateNumber x) {
   SlopeAnalysis a;
   const std::string dmu = std::string("dmu_d") + rate_number_name(x), dphi = std::string("dphi_d") + rate_number_name(x);
+  std::vector<std::size_t> window_set;  // the set each window was found in
   auto add = [&](const std::string& family, double value, const std::string& derivative,
                  const std::vector<StatePoint>& points, Value StatePoint::*y, const std::vector<int>& signs) {
     std::vector<StatePoint> sorted = points;
@@ -135,7 +139,10 @@ SlopeAnalysis analyse_slopes(const std::vector<FixedStressCurve>& curves, const 
     }
     SlopeSet set{family, value, derivative, finite_difference_slopes(xs, ys)};
     for (int sign : signs)
-      for (const Window& w : sign_windows(set.slopes, sign, family, value, derivative)) a.windows.push_back(w);
+      for (const Window& w : sign_windows(set.slopes, sign, family, value, derivative)) {
+        a.windows.push_back(w);
+        window_set.push_back(a.sets.size());
+      }
     a.sets.push_back(std::move(set));
   };
   for (const FixedStressCurve& c : curves) {
@@ -147,22 +154,25 @@ SlopeAnalysis analyse_slopes(const std::vector<FixedStressCurve>& curves, const 
     add("shear_rate", l.shear_rate, dphi, l.points, &StatePoint::phi, {+1, -1});
   }
   // Each window's family-wise p: Holm over every interval of its derivative and kind of curve,
-  // tested one-sided for its sign; the window's is the smallest of its own intervals'.
-  for (Window& w : a.windows) {
+  // tested one-sided for its sign; the window's is the smallest of its own intervals'. (Each
+  // sign is its own family: the question is whether a window of that sign exists.)
+  for (std::size_t k = 0; k < a.windows.size(); ++k) {
+    Window& w = a.windows[k];
     std::vector<double> p;
     std::vector<bool> own;
-    for (const SlopeSet& set : a.sets) {
+    for (std::size_t j = 0; j < a.sets.size(); ++j) {
+      const SlopeSet& set = a.sets[j];
       if (set.derivative != w.derivative || set.family != w.family) continue;
       for (const Slope& s : set.slopes) {
         p.push_back(one_sided_p(s.slope, w.sign));
         const double lo = std::min(s.x_lo, s.x_hi), hi = std::max(s.x_lo, s.x_hi);
-        own.push_back(set.family_value == w.family_value && s.sign == w.sign && lo >= w.x_lo && hi <= w.x_hi);
+        own.push_back(j == window_set[k] && s.sign == w.sign && lo >= w.x_lo && hi <= w.x_hi);
       }
     }
     const std::vector<double> adjusted = holm_adjust(p);
     w.tested = static_cast<int>(p.size());
-    for (std::size_t k = 0; k < p.size(); ++k)
-      if (own[k]) w.holm_p = std::min(w.holm_p, adjusted[k]);
+    for (std::size_t i = 0; i < p.size(); ++i)
+      if (own[i]) w.holm_p = std::min(w.holm_p, adjusted[i]);
   }
   return a;
 }

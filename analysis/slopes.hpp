@@ -37,12 +37,14 @@ struct Window {
   // The family-wise evidence, with every interval tested counted (look-elsewhere): the smallest
   // Holm-adjusted one-sided p-value of the window's intervals, in the family of all intervals of
   // this derivative at this kind of fixed quantity (every curve's), tested for this sign. The
-  // window holds at family-wise error 5% when holm_p < 0.05. 1 when its intervals have no error.
+  // window holds at family-wise error 5% when holm_p < 0.05. Each sign is its own family (does
+  // a window of this sign exist?). 1 when its intervals' errors are unknown (NaN).
   double holm_p = 1;
   int tested = 0;  // the size of that family
 };
 // One-sided p-value of "the slope has the sign `sign`" against a slope of zero: 1 - Phi(sign *
-// mean / stderr), Gaussian errors. An exact slope (stderr 0) gives 0 or 1; no error at all, 1.
+// mean / stderr), Gaussian errors. An exact slope (stderr 0) gives 0 or 1; an unknown error
+// (NaN), 1.
 double one_sided_p(const Value& slope, int sign);
 // Holm's step-down adjustment of p-values (family-wise error under any dependence between the
 // tests, as between neighbouring intervals sharing a point): sorted ascending, p_(j) x (m - j + 1),

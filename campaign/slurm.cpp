@@ -129,6 +129,7 @@ std::string slurm_batch_script(const std::string& campaign, const std::string& t
     << "STOPS=" << shell_quote(stops_dir) << "\n"
     << "TASK=${SLURM_ARRAY_JOB_ID}_${SLURM_ARRAY_TASK_ID}\n"
     << "entries=$(sed -n \"$(( SLURM_ARRAY_TASK_ID + 1 ))p\" \"$TASKS\")\n"
+    << "rm -f \"$STOPS/$TASK\"   # a record of an earlier attempt of this task (requeued) is not this one's\n"
     << "child=\n"
     << "stop=0\n"
     << "signal=\n"

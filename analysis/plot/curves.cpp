@@ -42,7 +42,7 @@ void shade_windows(Figure& f, const SlopeAnalysis& a) {
     const bool pink = (w.derivative == "dmu_dI" || w.derivative == "dmu_dJ") && w.family == "sigma_yy" && w.sign < 0;
     const bool green = (w.derivative == "dphi_dI" || w.derivative == "dphi_dJ") && w.family == "shear_rate" && w.sign > 0;
     if (!pink && !green) continue;
-    const bool holds = w.holm_p < 0.05, significant = w.significant_intervals > 0;
+    const bool significant = w.significant_intervals > 0, holds = significant && w.holm_p < 0.05;
     const char* colour = pink ? "#ffb6c1" : "#98fb98";
     const std::string fill = holds ? "0.45 noborder" : significant ? "0.25 noborder" : "0.12 border lc rgb '" + std::string(colour) + "' dt 2";
     f.script() << "set object " << id++ << " rect from first " << num(w.x_lo) << ", graph 0 to first " << num(w.x_hi)
@@ -50,7 +50,8 @@ void shade_windows(Figure& f, const SlopeAnalysis& a) {
     std::ostringstream t;
     if (significant)
       t << w.significant_intervals << "/" << w.intervals << (holds ? " sig." : " at 2σ") << ", Holm p "
-        << (w.holm_p < 1e-4 ? "< 0.0001" : (std::ostringstream() << std::setprecision(2) << w.holm_p).str());
+        << (w.holm_p < 1e-4 ? "< 0.0001"
+                            : (std::ostringstream() << std::setprecision(w.holm_p >= 0.045 && w.holm_p < 0.055 ? 3 : 2) << w.holm_p).str());
     else
       t << "n.s.";
     const double centre = std::sqrt(w.x_lo * w.x_hi);

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <map>
 #include <functional>
 
 #include "analysis/reconstruction.hpp"
@@ -273,43 +274,62 @@ TEST(Slopes, HolmAdjustmentAndOneSidedPValues) {
   EXPECT_EQ(one_sided_p({-1.0, NAN}, -1), 1.0);  // no error, no evidence
 }
 
-TEST(Slopes, ALoneTwoSigmaIntervalAmongManyDoesNotHoldFamilyWise) {
-  // Flat mu on four Sigma_yy curves of 11 rates (40 intervals), except one dip of 2.6 sigma on
-  // one curve: 2 sigma by itself, Holm p = 40 x 0.0047 > 0.05. A 10-sigma dip holds.
+// Flat mu on four Sigma_yy curves of 11 rates (40 intervals in all), with a step down between
+// points 5 and 6 of some curves: dips[sigma] = the step in standard errors of the slope, with mu's
+// standard error 1e-3 at every point; the errors stored are e (NaN: unknown).
+std::vector<StatePoint> flat_mu_with_dips(const std::map<double, double>& dips, double e = 1e-3) {
+  const double step = std::hypot(1e-3, 1e-3);
+  std::vector<StatePoint> points;
   const std::vector<double> rates = log_grid(1e-5, 1e-3, 11);
-  const double e = 1e-3;  // mu's standard error at every point
-  for (const double dip : {2.6, 10.0}) {
-    std::vector<StatePoint> points;
-    for (const double sigma : {1e-3, 2e-3, 4e-3, 8e-3})
-      for (std::size_t k = 0; k < rates.size(); ++k) {
-        StatePoint p;
-        p.protocol = "fixed_normal_stress";
-        p.set_sigma_yy = sigma;
-        p.set_shear_rate = rates[k];
-        p.realisations = 3;
-        p.shear_rate = {rates[k], 0};
-        p.sigma_yy = {sigma, 0};
-        p.inertial_number = {rates[k] / std::sqrt(sigma), 0};
-        p.phi = {0.6 - 0.01 * std::log10(rates[k] / 1e-5), 1e-5};
-        // The slope between points 5 and 6 is -dip x its error (hypot of the two points' errors).
-        const double mu = 0.37 - (sigma == 2e-3 && k >= 6 ? dip * std::hypot(e, e) : 0.0);
-        p.mu = {mu, e};
-        p.sigma_xy = {mu * sigma, e * sigma};
-        points.push_back(p);
-      }
-    const SlopeAnalysis a = analyse_slopes(fixed_stress_curves(points), fixed_rate_lines(points));
-    int pink = 0;
-    for (const Window& w : a.windows) {
-      if (w.derivative != "dmu_dI" || w.sign != -1) continue;
-      EXPECT_EQ(w.tested, 40);
-      ++pink;
-      EXPECT_EQ(w.family_value, 2e-3);  // the flat curves' slopes are 0: no sign, no window
-      EXPECT_EQ(w.significant_intervals, 1);
-      if (dip == 2.6) EXPECT_NEAR(w.holm_p, 40 * 0.0046612, 1e-4);
-      else EXPECT_LT(w.holm_p, 1e-10);
+  for (const double sigma : {1e-3, 2e-3, 4e-3, 8e-3})
+    for (std::size_t k = 0; k < rates.size(); ++k) {
+      StatePoint p;
+      p.protocol = "fixed_normal_stress";
+      p.set_sigma_yy = sigma;
+      p.set_shear_rate = rates[k];
+      p.realisations = 3;
+      p.shear_rate = {rates[k], 0};
+      p.sigma_yy = {sigma, 0};
+      p.inertial_number = {rates[k] / std::sqrt(sigma), 0};
+      p.phi = {0.6 - 0.01 * std::log10(rates[k] / 1e-5), 1e-5};
+      const auto d = dips.find(sigma);
+      const double mu = 0.37 - (d != dips.end() && k >= 6 ? d->second * step : 0.0);
+      p.mu = {mu, e};
+      p.sigma_xy = {mu * sigma, e * sigma};
+      points.push_back(p);
     }
-    EXPECT_EQ(pink, 1) << dip;
-  }
+  return points;
+}
+
+// The pink windows (dmu/dI < 0) by Sigma_yy.
+std::map<double, Window> pink_windows(const std::vector<StatePoint>& points) {
+  const SlopeAnalysis a = analyse_slopes(fixed_stress_curves(points), fixed_rate_lines(points));
+  std::map<double, Window> out;
+  for (const Window& w : a.windows)
+    if (w.derivative == "dmu_dI" && w.sign == -1) EXPECT_TRUE(out.emplace(w.family_value, w).second);
+  return out;
+}
+
+TEST(Slopes, ALoneTwoSigmaIntervalAmongManyDoesNotHoldFamilyWise) {
+  const double p26 = 0.0046612;  // 1 - Phi(2.6)
+  // One dip of 2.6 sigma: beyond 2 sigma by itself, Holm p = 40 x 0.0047 = 0.19 (the flat
+  // curves' slopes are exactly 0: no sign, no window).
+  std::map<double, Window> w = pink_windows(flat_mu_with_dips({{2e-3, 2.6}}));
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_EQ(w.at(2e-3).tested, 40);
+  EXPECT_EQ(w.at(2e-3).significant_intervals, 1);
+  EXPECT_NEAR(w.at(2e-3).holm_p, 40 * p26, 1e-4);
+  // With a 10-sigma dip on another curve, that one holds, and Holm's step-down gives the
+  // 2.6-sigma one 39 x p: each window gets its own intervals' adjusted p, not its family's best.
+  w = pink_windows(flat_mu_with_dips({{2e-3, 2.6}, {8e-3, 10.0}}));
+  ASSERT_EQ(w.size(), 2u);
+  EXPECT_LT(w.at(8e-3).holm_p, 1e-10);
+  EXPECT_NEAR(w.at(2e-3).holm_p, 39 * p26, 1e-4);
+  // Unknown errors (NaN: one realisation under the scatter rule) are no evidence, not exactness.
+  w = pink_windows(flat_mu_with_dips({{2e-3, 2.6}}, NAN));
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_EQ(w.at(2e-3).significant_intervals, 0);
+  EXPECT_EQ(w.at(2e-3).holm_p, 1.0);
 }
 
 TEST(Slopes, WindowsWhereMuFallsWithI) {

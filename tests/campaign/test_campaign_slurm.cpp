@@ -208,6 +208,9 @@ TEST(SlurmBatchScript, RunsItsLineOfJobsAndRecordsEachExitStatus) {
   EXPECT_NE(script_text.find("#SBATCH --signal=B:USR1@300\n"), std::string::npos);
   EXPECT_EQ(script_text.find("sqlite"), std::string::npos);  // the task never touches the store
 
+  // A stop record of an earlier attempt of the same task (requeued) is not this attempt's.
+  fs::create_directories(slurm_stops_dir(s.jobs_dir));
+  std::ofstream(slurm_stops_dir(s.jobs_dir) + "/7_1") << "USR1\n";
   ASSERT_EQ(wait_exit(start_task(s.script, 1)), 0);
   for (int k : {2, 3}) {
     EXPECT_TRUE(fs::exists(store.job_dir(jobs[k].id) + "/summary.json"));
