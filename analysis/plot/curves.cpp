@@ -5,6 +5,9 @@
 #include <iomanip>
 #include <numbers>
 #include <sstream>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "analysis/dataset.hpp"
 #include "analysis/plot/figures.hpp"
@@ -24,57 +27,100 @@ std::vector<FixedStressCurve> require_curves(campaign::Store& store, const PlotO
   return curves;
 }
 
-// Shaded windows: pink dmu/dI|Sigma < 0, green dphi/dI|gdot > 0, with their significance. A
-// window that holds family-wise (Holm-adjusted p < 0.05 among every interval tested for it) is
-// shaded solid and labelled "k/n sig., Holm p ..." at its foot; one with an interval beyond 2
-// standard errors that does not hold family-wise is shaded lighter, "k/n at 2σ, Holm p ..."; one
-// with none is a pale outline labelled "n.s." (not significant).
-// Windows of different curves may overlap: a label goes one row up from any label it would
-// cover.
-void shade_windows(Figure& f, const SlopeAnalysis& a) {
-  int id = 1, label = 1;
-  struct PlacedLabel {
-    double centre, width;  // log10 of the centre; width in decades
+// The x range a constitutive figure shows, as log10 (lo, hi): --x-range where given, else the
+// data's, widened to whole decades (as gnuplot's autoscale on a log axis with decade tics). Set
+// explicitly, so that the window labels below the axis can be placed without overlapping.
+std::pair<double, double> log_x_range(const std::vector<FixedStressCurve>& curves, const PlotOptions& o, RateNumber x) {
+  double lo = INFINITY, hi = -INFINITY;
+  for (const FixedStressCurve& c : curves)
+    for (const StatePoint& p : c.points) {
+      const double v = rate_of(p, x).mean;
+      if (!(v > 0) || !std::isfinite(v)) continue;
+      lo = std::min(lo, std::log10(v));
+      hi = std::max(hi, std::log10(v));
+    }
+  if (!std::isfinite(lo)) lo = -4, hi = 0;
+  lo = std::floor(lo);
+  hi = std::max(std::ceil(hi), lo + 1);
+  if (o.x_min > 0) lo = std::log10(o.x_min);
+  if (o.x_max > 0) hi = std::log10(o.x_max);
+  if (!(hi > lo)) hi = lo + 1;
+  return {lo, hi};
+}
+
+void set_x_range(Figure& f, const PlotOptions& o, std::pair<double, double> lx) {
+  f.script() << "set xrange [" << num(o.x_min > 0 ? o.x_min : std::pow(10.0, lx.first)) << ":"
+             << num(o.x_max > 0 ? o.x_max : std::pow(10.0, lx.second)) << "]\n";
+}
+
+// Shaded windows: pink dmu/dI|Sigma < 0, green dphi/dI|gdot > 0, with their significance.
+//   - A window that holds family-wise (Holm-adjusted p < 0.05 among every interval tested for
+//     it) is shaded solid; one with an interval beyond 2 standard errors that does not hold
+//     family-wise is shaded lighter. Both are named in a strip below the axis, under a bar that
+//     spans the window: "Σyy = ...: k/n sig., Holm p ..." or "...: k/n at 2σ, Holm p ...".
+//   - A candidate window with no interval beyond 2σ is a pale dashed outline, unlabelled; a note
+//     in the bottom right corner says what the outlines are.
+// Labels of windows that overlap go one row down. Returns the rows used (the caller makes room:
+// bottom_margin below).
+int shade_windows(Figure& f, const SlopeAnalysis& a, std::pair<double, double> lx) {
+  int id = 1, label = 1, arrow = 1, rows = 0;
+  struct Placed {
+    double lo, hi;  // graph x fraction the label (with its bar) covers
     int row;
   };
-  std::vector<PlacedLabel> placed;
+  std::vector<Placed> placed;
+  const auto frac = [&](double v) { return (std::log10(v) - lx.first) / (lx.second - lx.first); };
+  bool outline[2] = {false, false};  // pink, green
   for (const Window& w : a.windows) {
     const bool pink = (w.derivative == "dmu_dI" || w.derivative == "dmu_dJ") && w.family == "sigma_yy" && w.sign < 0;
     const bool green = (w.derivative == "dphi_dI" || w.derivative == "dphi_dJ") && w.family == "shear_rate" && w.sign > 0;
     if (!pink && !green) continue;
     const bool significant = w.significant_intervals > 0, holds = significant && w.holm_p < 0.05;
     const char* colour = pink ? "#ffb6c1" : "#98fb98";
+    const char* ink = pink ? "#c71585" : "#228b22";
     const std::string fill = holds ? "0.45 noborder" : significant ? "0.25 noborder" : "0.12 border lc rgb '" + std::string(colour) + "' dt 2";
     f.script() << "set object " << id++ << " rect from first " << num(w.x_lo) << ", graph 0 to first " << num(w.x_hi)
                << ", graph 1 behind fc rgb '" << colour << "' fs transparent solid " << fill << "\n";
+    if (!significant) {
+      outline[pink ? 0 : 1] = true;
+      continue;
+    }
     std::ostringstream t;
-    if (significant)
-      t << w.significant_intervals << "/" << w.intervals << (holds ? " sig." : " at 2σ") << ", Holm p "
-        << (w.holm_p < 1e-4 ? "< 0.0001"
-                            : (std::ostringstream() << std::setprecision(w.holm_p >= 0.045 && w.holm_p < 0.055 ? 3 : 2) << w.holm_p).str());
-    else
-      t << "n.s.";
-    const double centre = std::sqrt(w.x_lo * w.x_hi);
-    // Labels overlap when their centres are closer than half their widths together (about 0.02
-    // decade a character on these axes), or 0.15 decade.
+    if (pink) t << sigma_label(w.family_value);
+    else t << "γ̇_d = " << std::setprecision(3) << w.family_value;
+    t << ": " << w.significant_intervals << "/" << w.intervals << (holds ? " sig." : " at 2σ") << ", Holm p "
+      << (w.holm_p < 1e-4 ? "< 0.0001"
+                          : (std::ostringstream() << std::setprecision(w.holm_p >= 0.045 && w.holm_p < 0.055 ? 3 : 2) << w.holm_p).str());
     const std::string text = t.str();
-    const double width = 0.02 * static_cast<double>(text.size());
+    // The part of the window in view (a zoomed figure may cut it, or leave it out).
+    const double a_lo = std::max(0.0, frac(w.x_lo)), a_hi = std::min(1.0, frac(w.x_hi));
+    if (!(a_hi > a_lo)) continue;
+    // About 0.0075 of the graph's width per character of the 9-point font (UTF-8 counted as
+    // bytes errs on the wide side), and the bar's own extent.
+    const double centre = 0.5 * (a_lo + a_hi), half = 0.5 * 0.0075 * static_cast<double>(text.size());
+    const double lo = std::min(a_lo, centre - half) - 0.01, hi = std::max(a_hi, centre + half) + 0.01;
     int row = 0;
-    while (std::any_of(placed.begin(), placed.end(), [&](const PlacedLabel& p) {
-      return p.row == row && std::fabs(p.centre - std::log10(centre)) < std::max(0.15, 0.5 * (p.width + width));
-    }))
+    while (std::any_of(placed.begin(), placed.end(), [&](const Placed& p) { return p.row == row && p.lo < hi && lo < p.hi; }))
       ++row;
-    placed.push_back({std::log10(centre), width, row});
-    f.script() << "set label " << label++ << " '" << text << "' at first " << num(centre) << ", graph "
-               << num(0.03 + 0.045 * row) << " center font ',9' tc rgb '" << (pink ? "#c71585" : "#228b22") << "'\n";
+    placed.push_back({lo, hi, row});
+    rows = std::max(rows, row + 1);
+    // Rows sit below the tic labels, in character units from the axis (the margin is set to fit).
+    f.script() << "set arrow " << arrow++ << " from graph " << num(a_lo) << ", graph 0 to graph " << num(a_hi)
+               << ", graph 0 nohead front lw 5 lc rgb '" << ink << "'\n";
+    f.script() << "set label " << label++ << " '" << text << "' at graph " << num(centre) << ", graph 0 center offset 0, "
+               << num(-2.3 - 1.2 * row) << " font ',9' tc rgb '" << ink << "'\n";
   }
+  if (outline[0] || outline[1])
+    f.script() << "set label " << label++ << " 'pale dashed boxes: candidate windows, no interval beyond 2σ (n.s.)' at screen 0.99, "
+                  "screen 0.02 right font ',9' tc rgb '#808080'\n";
+  return rows;
 }
 
-// The x range of a constitutive figure (Fig. 1b,d: the zoomed panels).
-void set_x_range(Figure& f, const PlotOptions& o) {
-  if (o.x_min > 0 || o.x_max > 0)
-    f.script() << "set xrange [" << (o.x_min > 0 ? num(o.x_min) : std::string("*")) << ":"
-               << (o.x_max > 0 ? num(o.x_max) : std::string("*")) << "]\n";
+// Room below the axis for the window labels' rows, and the x label under them.
+void bottom_margin(Figure& f, const std::string& xlabel, int rows) {
+  f.script() << "set bmargin " << num(3.5 + 1.2 * rows) << "\nset xlabel '" << xlabel << "'";
+  if (rows > 0) f.script() << " offset 0, " << num(-1.2 * rows);
+  f.script() << "\n";
 }
 
 }  // namespace
@@ -88,13 +134,14 @@ void constitutive(campaign::Store& store, const PlotOptions& o, bool mu, RateNum
   const SlopeAnalysis slopes = analyse_slopes(curves, fixed_rate_lines(points), x);
   const std::string X = rate_number_name(x);
   Figure f(o);
-  f.script() << "set logscale x\nset format x '10^{%L}'\nset xlabel '" << X << "'\nset ylabel '" << (mu ? "μ" : "φ")
+  f.script() << "set logscale x\nset format x '10^{%L}'\nset ylabel '" << (mu ? "μ" : "φ")
              << "'\n"
              // mu rises with I (the top left is free); phi falls with I and its curves fill the top
-             // right, so its key goes to the bottom left, above the windows' labels at the foot.
-             << "set key " << (mu ? "left top" : "at graph 0.02, graph 0.08 left bottom") << " box opaque\n";
-  set_x_range(f, o);
-  shade_windows(f, slopes);
+             // right, so its key goes to the bottom left (the windows' labels are below the axis).
+             << "set key " << (mu ? "left top" : "left bottom") << " box opaque\n";
+  const std::pair<double, double> lx = log_x_range(curves, o, x);
+  set_x_range(f, o, lx);
+  bottom_margin(f, X, shade_windows(f, slopes, lx));
   std::ostringstream plot;
   plot << "plot ";
   if (mu && x == RateNumber::I) {
@@ -135,14 +182,14 @@ void fixed_rate(campaign::Store& store, const PlotOptions& o) {
   const std::string X = rate_number_name(x);
   const SlopeAnalysis slopes = analyse_slopes(curves, fixed_rate_lines(points), x);
   Figure f(o);
-  f.script() << "set logscale x\nset format x '10^{%L}'\nset xlabel '" << X
-             << "'\nset ylabel 'φ'\n"
+  f.script() << "set logscale x\nset format x '10^{%L}'\nset ylabel 'φ'\n"
              // phi falls with the rate number: the bottom left is free (columns as long as the
-             // list of curves), above the windows' labels at the foot.
-             << "set key at graph 0.02, graph 0.08 left bottom maxrows " << std::max<std::size_t>(curves.size(), 1) << " box opaque\n"
+             // list of curves; the windows' labels are below the axis).
+             << "set key left bottom maxrows " << std::max<std::size_t>(curves.size(), 1) << " box opaque\n"
              << "set title 'φ(" << X << ") at fixed γ̇_d across Σ_{yy} (purple) over the fixed-Σ_{yy} curves (faded)'\n";
-  set_x_range(f, o);
-  shade_windows(f, slopes);
+  const std::pair<double, double> lx = log_x_range(curves, o, x);
+  set_x_range(f, o, lx);
+  bottom_margin(f, X, shade_windows(f, slopes, lx));
   std::ostringstream plot;
   plot << "plot ";
   for (std::size_t k = 0; k < curves.size(); ++k) {

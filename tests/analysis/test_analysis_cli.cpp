@@ -456,6 +456,17 @@ TEST(AnalysisCli, WetCampaignIsAnalysedAndDrawnAgainstJ) {
     const std::string table = read_text(dir.path("mu_J/curve_0.dat"));
     EXPECT_NE(table.find("# J J_err mu"), std::string::npos) << table;
     EXPECT_NE(table.find("\n0.001 "), std::string::npos) << table;
+    // The windows are named below the axis with their curve and significance, over a bar that
+    // spans them; the two curves' windows overlap in J, so their labels take two rows, and the
+    // margin makes room for both.
+    const std::string gp = read_text(dir.path("mu_J/figure.gp"));
+    EXPECT_NE(gp.find("'Σ_{yy} = 0.01: "), std::string::npos) << gp;
+    EXPECT_NE(gp.find("'Σ_{yy} = 0.02: "), std::string::npos) << gp;
+    EXPECT_NE(gp.find(" sig., Holm p < 0.0001' at graph "), std::string::npos) << gp;
+    EXPECT_NE(gp.find("offset 0, -3.5 font"), std::string::npos) << "second row: " << gp;
+    EXPECT_NE(gp.find("set bmargin 5.9\n"), std::string::npos) << gp;
+    EXPECT_NE(gp.find("set xlabel 'J' offset 0, -2.4"), std::string::npos) << gp;
+    EXPECT_NE(gp.find("set arrow 2 from graph "), std::string::npos) << gp;
   }
   // mu_J of a dry store is refused, with the figure to use instead.
   const std::string dry = synthetic_store(dir);
