@@ -2,6 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
+#include <string>
+#include <tuple>
+#include <utility>
+#include <vector>
 
 #include "core/random.hpp"
 
@@ -155,24 +160,36 @@ SlopeAnalysis analyse_slopes(const std::vector<FixedStressCurve>& curves, const 
   }
   // Each window's family-wise p: Holm over every interval of its derivative and kind of curve,
   // tested one-sided for its sign; the window's is the smallest of its own intervals'. (Each
-  // sign is its own family: the question is whether a window of that sign exists.)
+  // sign is its own family: the question is whether a window of that sign exists.) Adjusted
+  // once per family, shared by its windows.
+  struct Family {
+    std::vector<std::pair<std::size_t, std::size_t>> at;  // (set, slope) of each interval tested
+    std::vector<double> adjusted;
+  };
+  std::map<std::tuple<std::string, std::string, int>, Family> families;
   for (std::size_t k = 0; k < a.windows.size(); ++k) {
     Window& w = a.windows[k];
-    std::vector<double> p;
-    std::vector<bool> own;
-    for (std::size_t j = 0; j < a.sets.size(); ++j) {
-      const SlopeSet& set = a.sets[j];
-      if (set.derivative != w.derivative || set.family != w.family) continue;
-      for (const Slope& s : set.slopes) {
-        p.push_back(one_sided_p(s.slope, w.sign));
-        const double lo = std::min(s.x_lo, s.x_hi), hi = std::max(s.x_lo, s.x_hi);
-        own.push_back(j == window_set[k] && s.sign == w.sign && lo >= w.x_lo && hi <= w.x_hi);
+    auto [it, fresh] = families.try_emplace({w.derivative, w.family, w.sign});
+    Family& fam = it->second;
+    if (fresh) {
+      std::vector<double> p;
+      for (std::size_t j = 0; j < a.sets.size(); ++j) {
+        const SlopeSet& set = a.sets[j];
+        if (set.derivative != w.derivative || set.family != w.family) continue;
+        for (std::size_t i = 0; i < set.slopes.size(); ++i) {
+          p.push_back(one_sided_p(set.slopes[i].slope, w.sign));
+          fam.at.emplace_back(j, i);
+        }
       }
+      fam.adjusted = holm_adjust(p);
     }
-    const std::vector<double> adjusted = holm_adjust(p);
-    w.tested = static_cast<int>(p.size());
-    for (std::size_t i = 0; i < p.size(); ++i)
-      if (own[i]) w.holm_p = std::min(w.holm_p, adjusted[i]);
+    w.tested = static_cast<int>(fam.at.size());
+    for (std::size_t n = 0; n < fam.at.size(); ++n) {
+      if (fam.at[n].first != window_set[k]) continue;
+      const Slope& s = a.sets[fam.at[n].first].slopes[fam.at[n].second];
+      const double lo = std::min(s.x_lo, s.x_hi), hi = std::max(s.x_lo, s.x_hi);
+      if (s.sign == w.sign && lo >= w.x_lo && hi <= w.x_hi) w.holm_p = std::min(w.holm_p, fam.adjusted[n]);
+    }
   }
   return a;
 }
