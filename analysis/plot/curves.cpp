@@ -161,7 +161,8 @@ void constitutive(campaign::Store& store, const PlotOptions& o, bool mu, RateNum
   for (std::size_t k = 0; k < curves.size(); ++k) {
     const std::string file = f.data("curve_" + std::to_string(k) + ".dat", curve_table(curves[k].points, x));
     plot << (k ? ", " : "") << file << (mu ? " using 1:3:2:4" : " using 1:5:2:6") << " with xyerrorlines pt 7 ps 1.1 lw 2 lc rgb '"
-         << ramp(k, curves.size()) << "' title '" << sigma_label(curves[k].sigma_yy) << "'";
+         << ramp(k, curves.size()) << "' title '" << sigma_label(curves[k].sigma_yy) << " (" << realisations_note(curves[k].points)
+         << ")'";
   }
   f.script() << "set title '" << (mu ? "μ(" : "φ(") << X << ") at fixed Σ_{yy}; pink: ∂μ/∂" << X
              << "|_{Σyy} < 0, green: ∂φ/∂" << X << "|_{γ̇} > 0'\n"
@@ -200,7 +201,7 @@ void fixed_rate(campaign::Store& store, const PlotOptions& o) {
   for (std::size_t k = 0; k < lines.size(); ++k) {
     const std::string file = f.data("rate_" + std::to_string(k) + ".dat", curve_table(lines[k].points, x));
     std::ostringstream t;
-    t << "γ̇_d = " << std::setprecision(3) << lines[k].shear_rate;
+    t << "γ̇_d = " << std::setprecision(3) << lines[k].shear_rate << " (" << realisations_note(lines[k].points) << ")";
     plot << ", " << file << " using 1:5:2:6 with xyerrorlines pt 5 lw 3 lc rgb '" << purple(k, lines.size()) << "' title '"
          << t.str() << "'";
   }
@@ -245,11 +246,25 @@ void flow_curves(campaign::Store& store, const PlotOptions& o) {
   }
   for (std::size_t k = 0; k < direct.size(); ++k) direct_files.push_back(f.data("direct_" + std::to_string(k) + ".dat", curve_table(direct[k].second)));
 
+  // The rates shown, with at least a third of a decade free at either end: the direct runs'
+  // lowest rate (a scan at one rate) would otherwise sit on the axis.
+  double g_lo = INFINITY, g_hi = -INFINITY;
+  const auto extend = [&](double g) {
+    if (g > 0 && std::isfinite(g)) g_lo = std::min(g_lo, g), g_hi = std::max(g_hi, g);
+  };
+  for (const FixedStressCurve& c : curves)
+    for (const StatePoint& p : c.points) extend(p.shear_rate.mean);
+  for (const auto& d : direct)
+    for (const StatePoint& p : d.second) extend(p.shear_rate.mean);
+
   std::ostringstream& s = f.script();
   // Two panels over one shared key (the left panel's entries) in the bottom strip.
   s << "set multiplot title 'Fixed-volume flow curves: faded = fixed Σ_{yy} data, grey to black = reconstructed at fixed φ, "
        "colour = direct fixed-V runs'\n"
     << "set logscale xy\nset format x '10^{%L}'\nset format y '10^{%L}'\nset xlabel 'γ̇_d'\n";
+  if (std::isfinite(g_lo))
+    s << "set xrange [" << num(std::pow(10.0, std::floor(std::log10(g_lo) - 0.3))) << ":"
+      << num(std::pow(10.0, std::ceil(std::log10(g_hi) + 0.3))) << "]\n";
   for (int panel = 0; panel < 2; ++panel) {
     const bool xy = panel == 0;
     s << "set origin " << (xy ? "0" : "0.5") << ", 0.3\nset size 0.5, 0.65\n";
@@ -269,9 +284,11 @@ void flow_curves(campaign::Store& store, const PlotOptions& o) {
     }
     for (std::size_t k = 0; k < direct.size(); ++k) {
       std::ostringstream t;
-      t << "φ = " << direct[k].first << " (fixed V)";
-      s << ", " << direct_files[k] << " using 7:" << (xy ? "9:8:10" : "11:8:12") << " with xyerrorlines pt 9 ps 1.6 lw 2 dt 2 lc rgb '"
-        << distinct(k) << "' title '" << t.str() << "'";
+      t << "φ = " << direct[k].first << " (fixed V, " << realisations_note(direct[k].second) << ")";
+      // Eight colours, then the next point type: no two direct curves look alike.
+      static constexpr int kPointTypes[] = {9, 5, 7, 11, 13};
+      s << ", " << direct_files[k] << " using 7:" << (xy ? "9:8:10" : "11:8:12") << " with xyerrorlines pt "
+        << kPointTypes[(k / 8) % 5] << " ps 1.6 lw 2 dt 2 lc rgb '" << distinct(k) << "' title '" << t.str() << "'";
     }
     s << "\n";
   }

@@ -153,7 +153,8 @@ void timeseries(campaign::Store& store, const PlotOptions& o) {
       s << "set arrow " << arrow++ << " from graph 0, first " << num(p) << " to graph 1, first " << num(p) << " nohead dt 3 lw 2 lc rgb '"
         << distinct(k) << "'\n";
     plot << (k ? ", " : "") << file << " using 1:2 with lines lw 1.5 lc rgb '" << distinct(k) << "' title '" << point_label(r.point)
-         << " (" << r.fit.peaks.size() << (r.fit.peaks.size() == 1 ? " peak" : " peaks") << ")'";
+         << " (" << r.fit.peaks.size() << (r.fit.peaks.size() == 1 ? " peak" : " peaks") << ", "
+         << realisations_note({r.point}) << ")'";
   }
   s << plot.str() << "\n";
   f.render();
@@ -170,7 +171,8 @@ void histograms(campaign::Store& store, const PlotOptions& o) {
   for (std::size_t k = 0; k < results.size(); ++k) {
     const BistabilityResult& r = results[k];
     std::ostringstream t;
-    t << point_label(r.point) << ": " << r.fit.peaks.size() << (r.fit.peaks.size() == 1 ? " peak" : " peaks");
+    t << point_label(r.point) << " (" << realisations_note({r.point}) << "): " << r.fit.peaks.size()
+      << (r.fit.peaks.size() == 1 ? " peak" : " peaks");
     std::string q = r.quantity;
     std::replace(q.begin(), q.end(), '_', ' ');
     Histogram h = r.histogram;

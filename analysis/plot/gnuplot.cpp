@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -60,6 +61,16 @@ std::string sigma_label(double s) {
   std::ostringstream o;
   o << "Σ_{yy} = " << std::setprecision(3) << s;
   return o.str();
+}
+
+std::string realisations_note(const std::vector<StatePoint>& pts) {
+  if (pts.empty()) return "";
+  int lo = pts.front().realisations, hi = lo;
+  for (const StatePoint& p : pts) {
+    lo = std::min(lo, p.realisations);
+    hi = std::max(hi, p.realisations);
+  }
+  return "n = " + std::to_string(lo) + (hi > lo ? "–" + std::to_string(hi) : std::string());
 }
 
 std::string curve_table(const std::vector<StatePoint>& pts, RateNumber x) {

@@ -20,6 +20,9 @@ std::string distinct(std::size_t k);               // eight distinct colours, cy
 std::string purple(std::size_t k, std::size_t n);  // the fixed-rate lines
 std::string quote(const std::string& s);           // a gnuplot single-quoted string
 std::string sigma_label(double sigma_yy);          // "Σ_{yy} = ..."
+// How many realisations a curve's points average, for its key entry: "n = 3", or "n = 1–3" where
+// they differ; "" for no points.
+std::string realisations_note(const std::vector<StatePoint>& pts);
 
 // Columns: the rate number (I, or J for a wet campaign), mu, phi, shear rate, Sigma_xy, Sigma_yy
 // with their errors.

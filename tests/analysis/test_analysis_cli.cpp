@@ -414,6 +414,7 @@ TEST(AnalysisCli, FiguresAreDrawn) {
   const std::string gp = read_text(dir.path("e_data/figure.gp"));
   EXPECT_NE(gp.find("first 0.001 to graph 1, first 0.001 nohead dt 2"), std::string::npos) << gp;  // Sigma_yy = 1e-3
   EXPECT_NE(gp.find("fixed Σ_{yy} = 0.004"), std::string::npos) << gp;
+  EXPECT_NE(gp.find(", n = 2)'"), std::string::npos) << "two seeds in the synthetic store: " << gp;
   EXPECT_EQ(gp.find("logscale"), std::string::npos) << gp;
 }
 
@@ -467,6 +468,7 @@ TEST(AnalysisCli, WetCampaignIsAnalysedAndDrawnAgainstJ) {
     EXPECT_NE(gp.find("set bmargin 5.9\n"), std::string::npos) << gp;
     EXPECT_NE(gp.find("set xlabel 'J' offset 0, -2.4"), std::string::npos) << gp;
     EXPECT_NE(gp.find("set arrow 2 from graph "), std::string::npos) << gp;
+    EXPECT_NE(gp.find("title 'Σ_{yy} = 0.01 (n = 1)'"), std::string::npos) << "the realisations in the key: " << gp;
   }
   // mu_J of a dry store is refused, with the figure to use instead.
   const std::string dry = synthetic_store(dir);
