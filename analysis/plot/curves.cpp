@@ -97,7 +97,9 @@ int shade_windows(Figure& f, const SlopeAnalysis& a, std::pair<double, double> l
     if (!(a_hi > a_lo)) continue;
     // About 0.0075 of the graph's width per character of the 9-point font (UTF-8 counted as
     // bytes errs on the wide side), and the bar's own extent.
-    const double centre = 0.5 * (a_lo + a_hi), half = 0.5 * 0.0075 * static_cast<double>(text.size());
+    // A label is centred under its bar but kept inside the graph's width where it fits.
+    const double half = 0.5 * 0.0075 * static_cast<double>(text.size());
+    const double centre = half < 0.5 ? std::clamp(0.5 * (a_lo + a_hi), half, 1 - half) : 0.5;
     const double lo = std::min(a_lo, centre - half) - 0.01, hi = std::max(a_hi, centre + half) + 0.01;
     int row = 0;
     while (std::any_of(placed.begin(), placed.end(), [&](const Placed& p) { return p.row == row && p.lo < hi && lo < p.hi; }))
