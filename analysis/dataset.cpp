@@ -85,7 +85,10 @@ std::vector<ProtocolCheck> protocol_checks(Store& store, const Selection& sel) {
     c.job_id = st.text(0);
     c.state_point_id = st.text(1);
     c.seed = static_cast<std::uint64_t>(st.integer(2));
-    const campaign::ProtocolParameters pp = campaign::protocol_parameters(nlohmann::json::parse(st.text(3)));
+    const nlohmann::json protocol = nlohmann::json::parse(st.text(3));
+    const campaign::ProtocolParameters pp = campaign::protocol_parameters(protocol);
+    if (pp.type == "fixed_normal_stress" && protocol.contains("shear_rate") && protocol["shear_rate"].is_number())
+      c.shear_rate = protocol["shear_rate"].get<double>();
     const nlohmann::json summary = nlohmann::json::parse(st.text(4));
     c.protocol = pp.type;
     c.quantity = pp.held_stress();

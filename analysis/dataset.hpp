@@ -37,6 +37,7 @@ struct ProtocolCheck {
   std::string job_id, state_point_id, protocol, quantity;  // quantity: the one held (sigma_yy, sigma_xy)
   std::uint64_t seed = 0;
   double set_point = NAN, mean = NAN, stderr_ = NAN;
+  double shear_rate = NAN;  // the imposed rate (fixed Sigma_yy); NaN where the rate is free (fixed Sigma_xy)
   std::vector<std::string> drifting;  // of the curve quantities
   bool held = true;
   std::string reason;  // why not held

@@ -40,7 +40,7 @@ std::vector<Section> protocol_sections(campaign::Store& store, const AnalysisOpt
   s.name = "protocol";
   s.title = "fixed-stress jobs that did not hold their protocol" +
             std::string(o.selection.keep_unheld ? " (kept in the curves: --keep-unheld)" : " (left out of every curve)");
-  s.columns = {"job", "state_point", "protocol", "seed", "set_point", "measured", "off_percent", "reason"};
+  s.columns = {"job", "state_point", "protocol", "seed", "set_point", "shear_rate", "measured", "off_percent", "reason"};
   std::size_t held = 0;
   for (const ProtocolCheck& c : checks) {
     if (c.held) {
@@ -48,7 +48,8 @@ std::vector<Section> protocol_sections(campaign::Store& store, const AnalysisOpt
       continue;
     }
     s.rows.push_back({Cell::str(c.job_id.substr(0, 12)), Cell::str(c.state_point_id.substr(0, 12)), Cell::str(c.protocol),
-                      Cell::num(static_cast<double>(c.seed)), Cell::num(c.set_point), Cell::val({c.mean, c.stderr_}),
+                      Cell::num(static_cast<double>(c.seed)), Cell::num(c.set_point), Cell::num(c.shear_rate),
+                      Cell::val({c.mean, c.stderr_}),
                       Cell::num(100 * (c.mean / c.set_point - 1)), Cell::str(c.reason)});
   }
   s.notes.push_back(std::to_string(held) + " of " + std::to_string(checks.size()) +

@@ -183,6 +183,11 @@ else
   sqlite3 -header -column "$DB" "$(progress_of main)" > "$OUT/progress.txt"
 fi
 $G query "$DB" --ensemble --campaign fig1 --columns sigma_yy,shear_rate,n,I,mu,phi,sigma_yy.mean > "$OUT/fig1_ensemble.txt" 2>&1 || true
+# The table lists every point; say which jobs the curves and analyses leave out (protocol.txt).
+$G analyse "$DB" --campaign fig1 --what protocol --format csv 2> /dev/null |
+  awk -F, 'NR > 1 { r = $10; for (i = 11; i <= NF; ++i) r = r "," $i
+                    printf "  left out of the curves: Σyy = %s at γ̇_d = %s, seed %s (job %s): %s\n", $5, $6, $4, $1, r }' \
+  >> "$OUT/fig1_ensemble.txt" || true
 $G query "$DB" --ensemble --campaign fig1_fixed_volume --columns phi,shear_rate,n,sigma_xy,sigma_yy,mu > "$OUT/fig1_fixed_volume_ensemble.txt" 2>&1 || true
 if [ -f results/fig1_frictionless.sqlite ]; then
   $G query results/fig1_frictionless.sqlite --ensemble --columns sigma_yy,shear_rate,n,I,mu,phi > "$OUT/fig1_frictionless_ensemble.txt" 2>&1 || true

@@ -270,7 +270,10 @@ TEST(AnalysisCli, JobsThatMissedTheirSetPointOrDriftAreLeftOutAndListed) {
   const auto& rows = j["protocol"]["rows"];
   ASSERT_EQ(rows.size(), 2u) << out;
   std::set<std::string> reasons;
-  for (const auto& r : rows) reasons.insert(r["reason"].get<std::string>());
+  for (const auto& r : rows) {
+    reasons.insert(r["reason"].get<std::string>());
+    EXPECT_EQ(r["shear_rate"].get<double>(), 1e-3) << "the imposed rate names the point: " << r.dump();
+  }
   EXPECT_EQ(*reasons.begin(), "sigma_yy = 0.00105 +- 1e-05 is +5 % off its set point 0.001 (more than 1 % and 5 standard "
                               "errors); still drifting: mu (p = 0.0012)");
   EXPECT_EQ(*reasons.rbegin(), "still drifting: phi (t = -4.13: |t| > 3, the rule of summaries before 2026-12-21)");
