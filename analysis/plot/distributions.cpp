@@ -76,9 +76,9 @@ std::vector<BistabilityResult> chosen_results(campaign::Store& store, const Plot
   };
   std::vector<BistabilityResult> results = analyse_bistability(store, o.selection, bo);
   if (results.empty()) throw InputError("figure " + o.figure + ": no state point matches --phi, --shear-rate and --state-point");
-  if (results.size() > 12)
+  if (results.size() > 16)
     throw InputError("figure " + o.figure + ": " + std::to_string(results.size()) +
-                     " state points are too many for one figure (at most 12); choose with --phi, --shear-rate, "
+                     " state points are too many for one figure (at most 16); choose with --phi, --shear-rate, "
                      "--state-point or --campaign");
   std::sort(results.begin(), results.end(), [](const BistabilityResult& a, const BistabilityResult& b) {
     return a.point.set_shear_rate != b.point.set_shear_rate ? a.point.set_shear_rate < b.point.set_shear_rate
@@ -152,7 +152,9 @@ void timeseries(campaign::Store& store, const PlotOptions& o) {
     for (double p : r.fit.peaks)
       s << "set arrow " << arrow++ << " from graph 0, first " << num(p) << " to graph 1, first " << num(p) << " nohead dt 3 lw 2 lc rgb '"
         << distinct(k) << "'\n";
-    plot << (k ? ", " : "") << file << " using 1:2 with lines lw 1.5 lc rgb '" << distinct(k) << "' title '" << point_label(r.point)
+    // Eight colours, then dashed: no two series look alike.
+    plot << (k ? ", " : "") << file << " using 1:2 with lines lw 1.5 dt " << 1 + k / 8 << " lc rgb '" << distinct(k) << "' title '"
+         << point_label(r.point)
          << " (" << r.fit.peaks.size() << (r.fit.peaks.size() == 1 ? " peak" : " peaks") << ", "
          << realisations_note({r.point}) << ")'";
   }
@@ -163,7 +165,7 @@ void timeseries(campaign::Store& store, const PlotOptions& o) {
 void histograms(campaign::Store& store, const PlotOptions& o) {
   const std::vector<BistabilityResult> results = chosen_results(store, o);
   Figure f(o);
-  const int cols = results.size() <= 1 ? 1 : (results.size() <= 4 ? 2 : 3);
+  const int cols = results.size() <= 1 ? 1 : results.size() <= 4 ? 2 : results.size() <= 12 ? 3 : 4;
   const int rows = static_cast<int>((results.size() + cols - 1) / cols);
   f.script() << "set multiplot layout " << rows << "," << cols << " title 'P("
              << quantity_label(o.bistability.quantity) << ") with one- and two-Gaussian fits (dotted: stationary values)'\nset key top right font ',9'\n"
@@ -171,7 +173,10 @@ void histograms(campaign::Store& store, const PlotOptions& o) {
   for (std::size_t k = 0; k < results.size(); ++k) {
     const BistabilityResult& r = results[k];
     std::ostringstream t;
-    t << point_label(r.point) << " (" << realisations_note({r.point}) << "): " << r.fit.peaks.size()
+    // Four columns leave no room for the protocol's name, which the figure's points share.
+    std::string label = point_label(r.point);
+    if (cols >= 4 && label.rfind("fixed volume ", 0) == 0) label.erase(0, std::string("fixed volume ").size());
+    t << label << " (" << realisations_note({r.point}) << "): " << r.fit.peaks.size()
       << (r.fit.peaks.size() == 1 ? " peak" : " peaks");
     std::string q = r.quantity;
     std::replace(q.begin(), q.end(), '_', ' ');
