@@ -305,8 +305,11 @@ std::vector<StatePoint> flat_mu_with_dips(const std::map<double, double>& dips, 
 std::map<double, Window> pink_windows(const std::vector<StatePoint>& points) {
   const SlopeAnalysis a = analyse_slopes(fixed_stress_curves(points), fixed_rate_lines(points));
   std::map<double, Window> out;
-  for (const Window& w : a.windows)
-    if (w.derivative == "dmu_dI" && w.sign == -1) EXPECT_TRUE(out.emplace(w.family_value, w).second);
+  for (const Window& w : a.windows) {
+    if (w.derivative == "dmu_dI" && w.sign == -1) {
+      EXPECT_TRUE(out.emplace(w.family_value, w).second);
+    }
+  }
   return out;
 }
 

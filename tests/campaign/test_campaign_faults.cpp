@@ -37,6 +37,14 @@ std::int64_t count_now(const std::string& db_path, const std::string& sql) {
   }
 }
 
+// The working directory of one trial's process, "t<trial>" (appended, not "t" + string: GCC 12
+// warns falsely, -Wrestrict, on that operator+).
+std::string trial_dir(int trial) {
+  std::string name = "t";
+  name += std::to_string(trial);
+  return name;
+}
+
 // Every job done, each by exactly one run that ended "done", and no run left open.
 void expect_each_job_done_once(const std::string& db_path, std::int64_t jobs) {
   EXPECT_EQ(count(db_path, "SELECT count(*) FROM jobs WHERE state = 'done'"), jobs);
@@ -82,7 +90,7 @@ TEST_F(CampaignFaults, InterruptedTwiceBySigintAndResumedEqualsAStraightRun) {
   const std::string db = dir.path("sigint.sqlite");
   for (int trial = 0; trial < 2; ++trial) {
     const std::int64_t runs_before = std::filesystem::exists(db) ? count(db, "SELECT count(*) FROM job_runs") : 0;
-    GrainsProcess p({"campaign", "run", campaign_, "--db", db, "-q"}, dir.path("t" + std::to_string(trial)));
+    GrainsProcess p({"campaign", "run", campaign_, "--db", db, "-q"}, dir.path(trial_dir(trial)));
     // Interrupt while one of this process's jobs is past its preparation (it has written
     // samples), so that it stops with a checkpoint.
     ASSERT_TRUE(testing::eventually([&] {
@@ -152,7 +160,7 @@ TEST_F(CampaignFaults, KilledAtRandomMomentsAndResumedEqualsAStraightRun) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> moment(0.02, 0.8);
   for (int trial = 0; trial < 5; ++trial) {
-    GrainsProcess p({"campaign", "run", campaign_, "--db", db, "-q"}, dir.path("t" + std::to_string(trial)));
+    GrainsProcess p({"campaign", "run", campaign_, "--db", db, "-q"}, dir.path(trial_dir(trial)));
     std::this_thread::sleep_for(std::chrono::duration<double>(moment(rng)));
     p.signal(SIGKILL);
     const int rc = p.wait();
