@@ -76,9 +76,11 @@ std::vector<BistabilityResult> chosen_results(campaign::Store& store, const Plot
   };
   std::vector<BistabilityResult> results = analyse_bistability(store, o.selection, bo);
   if (results.empty()) throw InputError("figure " + o.figure + ": no state point matches --phi, --shear-rate and --state-point");
-  if (results.size() > 16)
+  constexpr std::size_t kMostPoints = 16;  // four columns of four panels, or 8 colours x 2 dash patterns
+  if (results.size() > kMostPoints)
     throw InputError("figure " + o.figure + ": " + std::to_string(results.size()) +
-                     " state points are too many for one figure (at most 16); choose with --phi, --shear-rate, "
+                     " state points are too many for one figure (at most " + std::to_string(kMostPoints) +
+                     "); choose with --phi, --shear-rate, "
                      "--state-point or --campaign");
   std::sort(results.begin(), results.end(), [](const BistabilityResult& a, const BistabilityResult& b) {
     return a.point.set_shear_rate != b.point.set_shear_rate ? a.point.set_shear_rate < b.point.set_shear_rate
@@ -87,7 +89,8 @@ std::vector<BistabilityResult> chosen_results(campaign::Store& store, const Plot
   return results;
 }
 
-std::string point_label(const StatePoint& p) {
+// with_protocol = false leaves out a fixed-volume point's protocol name (the figure's panels share it).
+std::string point_label(const StatePoint& p, bool with_protocol = true) {
   std::ostringstream t;
   std::string protocol = p.protocol;
   std::replace(protocol.begin(), protocol.end(), '_', ' ');
@@ -96,7 +99,7 @@ std::string point_label(const StatePoint& p) {
   else if (p.protocol == "fixed_shear_stress")
     t << "fixed Σ_{xy} = " << p.set_sigma_xy << ", φ = " << p.set_phi;
   else
-    t << protocol << " φ = " << p.set_phi << ", γ̇_d = " << p.set_shear_rate;
+    t << (with_protocol ? protocol + " " : std::string()) << "φ = " << p.set_phi << ", γ̇_d = " << p.set_shear_rate;
   return t.str();
 }
 
@@ -174,9 +177,7 @@ void histograms(campaign::Store& store, const PlotOptions& o) {
     const BistabilityResult& r = results[k];
     std::ostringstream t;
     // Four columns leave no room for the protocol's name, which the figure's points share.
-    std::string label = point_label(r.point);
-    if (cols >= 4 && label.rfind("fixed volume ", 0) == 0) label.erase(0, std::string("fixed volume ").size());
-    t << label << " (" << realisations_note({r.point}) << "): " << r.fit.peaks.size()
+    t << point_label(r.point, cols < 4) << " (" << realisations_note({r.point}) << "): " << r.fit.peaks.size()
       << (r.fit.peaks.size() == 1 ? " peak" : " peaks");
     std::string q = r.quantity;
     std::replace(q.begin(), q.end(), '_', ' ');
