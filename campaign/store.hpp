@@ -122,9 +122,10 @@ class Store {
   // Takes over a job whose holder is gone; the open run becomes "abandoned". It can then be
   // finished by `owner` (when its outputs are complete) or put back with release().
   std::optional<ClaimedJob> take_over(const HeldJob& held, const ProcessIdentity& owner);
-  // Back to pending without counting an attempt (the run is marked `outcome`).
+  // Back to pending without counting an attempt (the run is marked `outcome`, with `note` as
+  // its error text: why a checkpoint was refused, say).
   void release(const ClaimedJob& job, const ProcessIdentity& owner, const std::string& outcome,
-               std::optional<int> exit_code = std::nullopt);
+               std::optional<int> exit_code = std::nullopt, const std::string& note = "");
 
   // The open run of a job in state running (its job_runs row), and whether it resumed.
   std::optional<ClaimedJob> open_run(const std::string& id, bool* resumed = nullptr);

@@ -234,8 +234,8 @@ std::optional<ClaimedJob> Store::take_over(const HeldJob& held, const ProcessIde
 }
 
 void Store::release(const ClaimedJob& job, const ProcessIdentity& owner, const std::string& outcome,
-                    std::optional<int> exit_code) {
-  back_to_pending(db_, job, owner, outcome, exit_code, "");
+                    std::optional<int> exit_code, const std::string& note) {
+  back_to_pending(db_, job, owner, outcome, exit_code, note);
 }
 
 }  // namespace grains::campaign

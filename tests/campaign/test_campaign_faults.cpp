@@ -2,6 +2,7 @@
 // then resumed, ends with the same results as one run straight through, every job done
 // exactly once and the database intact after every trial; two campaign processes on one
 // database never run the same job twice.
+#include <fstream>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -121,6 +122,58 @@ TEST_F(CampaignFaults, InterruptedTwiceBySigintAndResumedEqualsAStraightRun) {
   EXPECT_GE(count(db, "SELECT count(*) FROM job_runs WHERE resumed = 1 AND outcome = 'done'"), 1);
   EXPECT_GE(count(db, "SELECT count(*) FROM job_summaries WHERE resumes >= 1"), 1);
   expect_same_results(db);
+}
+
+TEST_F(CampaignFaults, ARefusedCheckpointStartsItsJobAgainAndKeepsWhy) {
+  // A checkpoint damaged between two campaign processes is refused by its run (exit code 4):
+  // the job starts again from its scene and ends as if never stopped, and the run's own words
+  // on why stay in job_runs.error, since the restart overwrites stderr.log.
+  ScratchDir dir("refused");
+  const std::string db = dir.path("refused.sqlite");
+  GrainsProcess p({"campaign", "run", campaign_, "--db", db, "-q"}, dir.path("t"));
+  std::vector<std::string> checkpoints;
+  ASSERT_TRUE(testing::eventually([&] {
+    try {
+      if (count_now(db, "SELECT count(*) FROM job_runs") < 1) return false;
+      Database d(db, Database::Mode::ReadOnly);
+      for (const auto& r : rows(d, "SELECT job_id FROM job_runs WHERE outcome = 'running' AND child_pid IS NOT NULL")) {
+        const std::string text = testing::read_text(dir.path("refused.jobs/" + r[0] + "/timeseries.csv"));
+        if (std::count(text.begin(), text.end(), '\n') >= 5) return true;
+      }
+    } catch (const std::exception&) {
+    }
+    return false;
+  }));
+  p.signal(SIGINT);
+  ASSERT_EQ(p.wait(), 130) << p.out() << p.err();
+  for (const auto& e : std::filesystem::directory_iterator(dir.path("refused.jobs")))
+    if (std::filesystem::exists(e.path() / "checkpoint.bin")) checkpoints.push_back((e.path() / "checkpoint.bin").string());
+  ASSERT_GE(checkpoints.size(), 1u) << "the stop left no checkpoint to damage";
+  for (const std::string& c : checkpoints) {  // one byte flipped past the header: the checksum catches it
+    std::fstream f(c, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekg(0, std::ios::end);
+    const std::streamoff middle = f.tellg() / 2;
+    f.seekg(middle);
+    char byte = 0;
+    f.read(&byte, 1);
+    byte = static_cast<char>(byte ^ 0x5a);
+    f.seekp(middle);
+    f.write(&byte, 1);
+  }
+  std::string out, err;
+  ASSERT_EQ(run_grains({"campaign", "run", campaign_, "--db", db}, dir.path("final"), &out, &err), 0) << out << err;
+  EXPECT_EQ(integrity(db), "ok");
+  expect_each_job_done_once(db, 12);
+  expect_same_results(db);
+  EXPECT_EQ(count(db, "SELECT count(*) FROM job_runs WHERE outcome = 'checkpoint_refused'"),
+            static_cast<std::int64_t>(checkpoints.size()));
+  EXPECT_EQ(count(db, "SELECT count(*) FROM job_runs WHERE outcome = 'checkpoint_refused' AND exit_code = 4 AND "
+                      "error LIKE '%checksum mismatch%'"),
+            static_cast<std::int64_t>(checkpoints.size()))
+      << "the refusal's reason is kept with its run";
+  EXPECT_EQ(count(db, "SELECT count(*) FROM jobs WHERE attempts != 1"), 0) << "a refused checkpoint costs no attempt";
+  EXPECT_NE((out + err).find("checkpoint refused (exit code 4: "), std::string::npos) << out << err;
+  EXPECT_NE((out + err).find("checksum mismatch"), std::string::npos) << out << err;
 }
 
 TEST_F(CampaignFaults, AStopDeliveredTwiceAtOnceStillLetsTheRunsCheckpoint) {
