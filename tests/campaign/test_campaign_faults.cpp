@@ -38,6 +38,21 @@ std::int64_t count_now(const std::string& db_path, const std::string& sql) {
   }
 }
 
+// Whether a job running in the store at db_path has written samples (5 or more lines of its
+// timeseries.csv under jobs_dir), so that a stop now leaves it a checkpoint.
+bool a_running_job_has_samples(const std::string& db_path, const std::string& jobs_dir) {
+  try {
+    if (count_now(db_path, "SELECT count(*) FROM job_runs") < 1) return false;
+    Database d(db_path, Database::Mode::ReadOnly);
+    for (const auto& r : rows(d, "SELECT job_id FROM job_runs WHERE outcome = 'running' AND child_pid IS NOT NULL")) {
+      const std::string text = testing::read_text(jobs_dir + "/" + r[0] + "/timeseries.csv");
+      if (std::count(text.begin(), text.end(), '\n') >= 5) return true;
+    }
+  } catch (const std::exception&) {
+  }
+  return false;
+}
+
 // The working directory of one trial's process, "t<trial>" (appended, not "t" + string: GCC 12
 // warns falsely, -Wrestrict, on that operator+).
 std::string trial_dir(int trial) {
@@ -132,18 +147,7 @@ TEST_F(CampaignFaults, ARefusedCheckpointStartsItsJobAgainAndKeepsWhy) {
   const std::string db = dir.path("refused.sqlite");
   GrainsProcess p({"campaign", "run", campaign_, "--db", db, "-q"}, dir.path("t"));
   std::vector<std::string> checkpoints;
-  ASSERT_TRUE(testing::eventually([&] {
-    try {
-      if (count_now(db, "SELECT count(*) FROM job_runs") < 1) return false;
-      Database d(db, Database::Mode::ReadOnly);
-      for (const auto& r : rows(d, "SELECT job_id FROM job_runs WHERE outcome = 'running' AND child_pid IS NOT NULL")) {
-        const std::string text = testing::read_text(dir.path("refused.jobs/" + r[0] + "/timeseries.csv"));
-        if (std::count(text.begin(), text.end(), '\n') >= 5) return true;
-      }
-    } catch (const std::exception&) {
-    }
-    return false;
-  }));
+  ASSERT_TRUE(testing::eventually([&] { return a_running_job_has_samples(db, dir.path("refused.jobs")); }));
   p.signal(SIGINT);
   ASSERT_EQ(p.wait(), 130) << p.out() << p.err();
   for (const auto& e : std::filesystem::directory_iterator(dir.path("refused.jobs")))
@@ -182,18 +186,7 @@ TEST_F(CampaignFaults, AStopDeliveredTwiceAtOnceStillLetsTheRunsCheckpoint) {
   ScratchDir dir("double");
   const std::string db = dir.path("double.sqlite");
   GrainsProcess p({"campaign", "run", campaign_, "--db", db, "-q"}, dir.path("t"));
-  ASSERT_TRUE(testing::eventually([&] {
-    try {
-      if (count_now(db, "SELECT count(*) FROM job_runs") < 1) return false;
-      Database d(db, Database::Mode::ReadOnly);
-      for (const auto& r : rows(d, "SELECT job_id FROM job_runs WHERE outcome = 'running' AND child_pid IS NOT NULL")) {
-        const std::string text = testing::read_text(dir.path("double.jobs/" + r[0] + "/timeseries.csv"));
-        if (std::count(text.begin(), text.end(), '\n') >= 5) return true;
-      }
-    } catch (const std::exception&) {
-    }
-    return false;
-  }));
+  ASSERT_TRUE(testing::eventually([&] { return a_running_job_has_samples(db, dir.path("double.jobs")); }));
   p.signal(SIGINT);
   p.signal(SIGINT);
   ASSERT_EQ(p.wait(), 130) << p.out() << p.err();
