@@ -3,6 +3,7 @@
 #include <filesystem>
 
 #include "campaign/job_identity.hpp"
+#include "campaign/job_outputs.hpp"
 #include "io/checkpoint.hpp"
 
 namespace grains::campaign {
@@ -53,6 +54,15 @@ bool ingest_job_directory(Store& store, const ClaimedJob& job, const ProcessIden
     return false;
   }
   return true;
+}
+
+std::string release_refused_checkpoint(Store& store, const ClaimedJob& job, const ProcessIdentity& owner, int exit_code) {
+  const std::string dir = store.job_dir(job.id);
+  const std::string reason = log_tail(dir + "/" + job_files::stderr_log);
+  std::error_code ignored;
+  fs::remove(dir + "/" + job_files::checkpoint, ignored);
+  store.release(job, owner, "checkpoint_refused", exit_code, reason);
+  return reason.substr(reason.rfind('\n') + 1);
 }
 
 }  // namespace grains::campaign

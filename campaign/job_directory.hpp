@@ -22,4 +22,10 @@ void prepare_job_directory(Store& store, const std::string& job_id, int threads,
 bool ingest_job_directory(Store& store, const ClaimedJob& job, const ProcessIdentity& owner,
                           const std::string& timeseries_mode, std::string& why_not);
 
+// After a resumed run that refused its checkpoint: the checkpoint is removed and the job goes
+// back to pending without an attempt, its run closed as checkpoint_refused with the run's
+// stderr tail as its error (the next start overwrites stderr.log). Returns the tail's last
+// line, the run's own message ("" without one).
+std::string release_refused_checkpoint(Store& store, const ClaimedJob& job, const ProcessIdentity& owner, int exit_code);
+
 }  // namespace grains::campaign

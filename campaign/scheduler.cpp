@@ -193,15 +193,11 @@ void Scheduler::handle_exit(Running& r, const ExitStatus& status) {
   }
   if (r.resumed && status.exited() && (status.code == 4 || status.code == 2)) {
     // The checkpoint cannot be used (other version, truncated, ...): start again from the scene.
-    // Why it was refused is kept with the run: the next start overwrites stderr.log.
-    const std::string reason = log_tail(dir + "/" + job_files::stderr_log);
-    std::error_code ignored;
-    fs::remove(dir + "/" + job_files::checkpoint, ignored);
-    store_.release(r.job, owner_, "checkpoint_refused", status.as_int(), reason);
+    const std::string reason = release_refused_checkpoint(store_, r.job, owner_, status.as_int());
     if (auto row = store_.job(id)) unfinished_[id] = *row;
     if (!stop_signal_) queue_.push_front(id);
     log() << "[campaign " << spec_.name << "] job " << short_id(id) << ": checkpoint refused (" << status.describe()
-          << (reason.empty() ? "" : ": " + reason.substr(reason.rfind('\n') + 1)) << "), starting it again from its scene\n";
+          << (reason.empty() ? "" : ": " + reason) << "), starting it again from its scene\n";
     return;
   }
   std::string error = status.describe();

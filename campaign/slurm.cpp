@@ -328,13 +328,10 @@ CollectReport collect_from_slurm(Store& store, const CampaignSpec& spec, std::os
                                                   : "time limit or scancel; sacct: " + state) +
                                  ")"});
     } else if (resumed && (task_exit->rc == grains::exit_code::checkpoint_refused || task_exit->rc == grains::exit_code::bad_input)) {
-      const std::string reason = log_tail(dir + "/" + job_files::stderr_log);  // the next submit overwrites it
-      std::error_code ignored;
-      fs::remove(dir + "/" + job_files::checkpoint, ignored);
-      store.release(job, h.owner, "checkpoint_refused", task_exit->rc, reason);
+      const std::string reason = release_refused_checkpoint(store, job, h.owner, task_exit->rc);
       ++rep.refused_checkpoints;
       if (log) *log << "[collect " << spec.name << "] job " << h.id.substr(0, 12) << ": checkpoint refused (exit code "
-                    << task_exit->rc << (reason.empty() ? "" : ": " + reason.substr(reason.rfind('\n') + 1))
+                    << task_exit->rc << (reason.empty() ? "" : ": " + reason)
                     << "); the next submit starts it again from its scene\n";
     } else {
       std::string error = task_exit->rc > 128 ? "killed by signal " + std::to_string(task_exit->rc - 128) + " (exit status " + std::to_string(task_exit->rc) + ")"
