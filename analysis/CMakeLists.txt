@@ -6,6 +6,7 @@ add_library(grains_analysis
   slopes.cpp
   flow_exponents.cpp
   bistability.cpp
+  state_visits.cpp
   banding.cpp
   report.cpp
   plot.cpp

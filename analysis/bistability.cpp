@@ -1,23 +1,54 @@
 #include "analysis/bistability.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 #include "core/error.hpp"
 
 namespace grains::analysis {
 
+double ashman_d(const MixtureFit& two) {
+  if (two.components.size() != 2) return NAN;
+  const GaussianComponent &a = two.components[0], &b = two.components[1];
+  return std::fabs(b.mean - a.mean) / std::sqrt(0.5 * (a.sigma * a.sigma + b.sigma * b.sigma));
+}
+
+bool has_two_states(const PeakAnalysis& fit) {
+  if (fit.two.components.size() != 2 || fit.two.components[0].mean == fit.two.components[1].mean) return false;
+  if (fit.bistable()) return true;
+  const double lo = std::min(fit.two.components[0].mean, fit.two.components[1].mean),
+               hi = std::max(fit.two.components[0].mean, fit.two.components[1].mean);
+  return lo > 0 && hi >= 10 * lo && ashman_d(fit.two) >= 2;
+}
+
 BistabilityResult analyse_series(const StatePoint& point, const std::string& quantity, std::vector<double> series,
-                                 const BistabilityOptions& o) {
+                                 const BistabilityOptions& o, std::vector<RealisationSeries> realisations) {
   BistabilityResult r;
   r.point = point;
   r.quantity = quantity;
   r.series = std::move(series);
+  if (realisations.empty()) {
+    RealisationSeries all;
+    all.job_id = point.job_ids.size() == 1 ? point.job_ids.front() : "";
+    all.count = r.series.size();
+    realisations.push_back(all);
+  }
+  r.realisations = std::move(realisations);
   try {
     r.fit = analyse_peaks(r.series, o.peaks);
   } catch (const std::invalid_argument& e) {
     throw InputError("state point " + point.state_point_id.substr(0, 12) + ": " + e.what());
   }
   r.histogram = make_histogram(r.series, o.histogram_bins);
+  if (has_two_states(r.fit)) {
+    r.thresholds = visit_thresholds(r.fit.two.components[0].mean, r.fit.two.components[1].mean);
+    for (const RealisationSeries& part : r.realisations) {
+      if (part.count == 0 || part.begin + part.count > r.series.size()) continue;
+      const std::vector<double> x(r.series.begin() + static_cast<std::ptrdiff_t>(part.begin),
+                                  r.series.begin() + static_cast<std::ptrdiff_t>(part.begin + part.count));
+      r.visits.push_back({part, segment_states(x, *r.thresholds, part.sample_strain)});
+    }
+  }
   return r;
 }
 
@@ -32,8 +63,19 @@ std::vector<BistabilityResult> analyse_bistability(campaign::Store& store, const
     ++of_protocols;
     if (o.include && !o.include(p)) continue;
     std::vector<double> pooled;
+    std::vector<RealisationSeries> parts;
     for (const std::string& job : p.job_ids) {
       const std::vector<double> s = stored_job_series(store, job, o.quantity);
+      if (s.empty()) continue;
+      RealisationSeries part;
+      part.job_id = job;
+      campaign::Statement seed = store.db().prepare("SELECT seed FROM jobs WHERE job_id = ?");
+      seed.bind(1, job);
+      if (seed.step()) part.seed = static_cast<std::uint64_t>(seed.integer(0));
+      part.begin = pooled.size();
+      part.count = s.size();
+      part.sample_strain = job_sample_strain(store, job);
+      parts.push_back(part);
       pooled.insert(pooled.end(), s.begin(), s.end());
     }
     if (pooled.empty()) {
@@ -41,7 +83,7 @@ std::vector<BistabilityResult> analyse_bistability(campaign::Store& store, const
       if (without_series) without_series->push_back(p);
       continue;
     }
-    out.push_back(analyse_series(p, o.quantity, std::move(pooled), o));
+    out.push_back(analyse_series(p, o.quantity, std::move(pooled), o, std::move(parts)));
   }
   if (out.empty() && unseries > 0)
     throw InputError(std::to_string(unseries) + " state point(s) in " + store.path() +

@@ -28,12 +28,6 @@ Cell opt_num(const nlohmann::json& j, const char* key) {
   return it != j.end() && it->is_number() ? Cell::num(it->get<double>()) : Cell{};
 }
 
-double ashman_d(const MixtureFit& two) {
-  if (two.components.size() != 2) return NAN;
-  const GaussianComponent &a = two.components[0], &b = two.components[1];
-  return std::fabs(b.mean - a.mean) / std::sqrt(0.5 * (a.sigma * a.sigma + b.sigma * b.sigma));
-}
-
 std::vector<Section> protocol_sections(campaign::Store& store, const AnalysisOptions& o) {
   const std::vector<ProtocolCheck> checks = protocol_checks(store, o.selection);
   Section s;
@@ -93,7 +87,40 @@ std::vector<Section> bistability_sections(campaign::Store& store, const Analysis
   s.notes.push_back("bimodal_fraction: block-bootstrap refits that keep two maxima; ashman_d = |m2 - m1| / "
                     "sqrt((s1^2 + s2^2) / 2) of the two-Gaussian fit (> 2: cleanly separated peaks; a skewed single "
                     "peak can pass the criterion with d < 2)");
-  return {s};
+
+  // Each realisation's visits to the two states, where the two-Gaussian fit has two.
+  Section v;
+  v.name = "state_visits";
+  v.title = "visits of each realisation to the two states (" + o.bistability.quantity +
+            "), where the two-Gaussian fit has two: two maxima chosen, or components a decade or more apart with "
+            "ashman_d >= 2";
+  v.columns = {"state_point", "phi", "shear_rate", "seed", "job", "samples", "threshold_low", "threshold_high",
+               "starts_in", "switches", "first_switch", "low_fraction", "low_visits", "longest_low", "high_visits",
+               "longest_high", "one_way_early"};
+  std::size_t early = 0;
+  for (const BistabilityResult& r : results)
+    for (const RealisationVisits& rv : r.visits) {
+      const StateVisits& x = rv.visits;
+      early += x.one_way_early ? 1 : 0;
+      v.rows.push_back({Cell::str(r.point.state_point_id.substr(0, 12)), Cell::num(r.point.set_phi),
+                        Cell::num(r.point.set_shear_rate), Cell::num(static_cast<double>(rv.realisation.seed)),
+                        Cell::str(rv.realisation.job_id.substr(0, 12)), Cell::num(static_cast<double>(x.samples)),
+                        Cell::num(r.thresholds->lower), Cell::num(r.thresholds->upper),
+                        Cell::str(x.starts_high ? "high" : "low"), Cell::num(x.switches),
+                        x.first_switch >= 0 ? Cell::num(x.first_switch) : Cell{}, Cell::num(x.low_fraction),
+                        Cell::num(x.low_visits), Cell::num(x.longest_low), Cell::num(x.high_visits),
+                        Cell::num(x.longest_high), Cell::flag(x.one_way_early)});
+    }
+  if (v.rows.empty()) return {s};
+  v.notes.push_back("a stretch in the low state ends when a sample rises above threshold_high, one in the high state "
+                    "when a sample falls below threshold_low: one and two thirds of the way between the two "
+                    "components, on a log axis when both are positive and a decade or more apart");
+  v.notes.push_back("first_switch, longest_low, longest_high: strain within the measured window; visits include the "
+                    "stretches cut by the window's ends");
+  v.notes.push_back(std::to_string(early) +
+                    " realisation(s) one_way_early: a single switch in the first 10 % of the window and no return, so "
+                    "the window likely opens inside the start-up transient and the state fractions are biased");
+  return {s, v};
 }
 
 std::vector<Section> reconstruction_sections(campaign::Store& store, const AnalysisOptions& o) {

@@ -130,7 +130,8 @@ void add_analysis_commands(CLI::App& app, Action& action) {
       ->check(CLI::PositiveNumber);
   an->add_option("--format,-f", a->format, "table, csv (one section) or json")->check(CLI::IsMember({"table", "csv", "json"}));
   an->add_option("--section", a->section,
-                 "only this table: protocol, bistability, reconstruction, direct_comparison, slopes, windows, slope_identity, flow_exponents, banding");
+                 "only this table: protocol, bistability, state_visits, reconstruction, direct_comparison, slopes, windows, "
+                 "slope_identity, flow_exponents, banding");
   an->add_option("--campaign", a->campaign, "only this campaign's jobs (a store may hold several)");
   an->add_option("--phi", a->phi, "reconstruction: target volume fractions (default: six across the covered range)")
       ->allow_extra_args(false)  // one value list per option, so DB may follow

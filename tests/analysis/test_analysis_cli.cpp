@@ -178,6 +178,16 @@ TEST(AnalysisCli, BistabilityFindsTheBistablePointAndOnlyIt) {
     }
   }
   EXPECT_EQ(bistable, 1);
+  // Its one realisation's visits to the two states, and no other point's.
+  const auto& visits = j["state_visits"]["rows"];
+  ASSERT_EQ(visits.size(), 1u) << j["state_visits"].dump();
+  EXPECT_EQ(visits[0]["phi"].get<double>(), 0.592);
+  EXPECT_EQ(visits[0]["seed"].get<double>(), 1);
+  EXPECT_EQ(visits[0]["samples"].get<double>(), 3000);
+  EXPECT_GT(visits[0]["switches"].get<double>(), 8);  // ~ 3000 / 150 flips
+  EXPECT_GT(visits[0]["low_fraction"].get<double>(), 0.2);
+  EXPECT_LT(visits[0]["low_fraction"].get<double>(), 0.8);
+  EXPECT_EQ(visits[0]["one_way_early"].get<double>(), 0);
   // The table form names the criterion and prints errors.
   ASSERT_EQ(cli(dir, {"analyse", db, "--what", "bistability"}, &out), 0);
   EXPECT_NE(out.find("bic"), std::string::npos);
