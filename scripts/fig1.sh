@@ -121,6 +121,16 @@ pack_store() {  # NAME [snapshot]
   [ "$1" = fig1 ] || keep=0
   sqlite3 "$src" "DELETE FROM timeseries WHERE job_id IN (SELECT j.job_id FROM jobs j JOIN state_points sp USING (state_point_id)
     WHERE NOT ($keep))"
+  # Of those kept, the columns no figure, table or write-up reads are emptied (NULL costs no
+  # bytes): the off-diagonal sigma_xz and sigma_yz, the kinetic stresses, the rotational energy and
+  # the CPU clock, about 40 % of the packed store. Their run averages stay in results and
+  # summaries; the time series keep strain, the stresses sigma_xy, sigma_yy, sigma_xx, sigma_zz,
+  # phi, z, rattlers, kinetic energy, L_y and the shear rate.
+  local thin="" c
+  for c in sigma_xz sigma_yz kinetic_sigma_xy kinetic_sigma_yy kinetic_sigma_xx kinetic_sigma_zz rotational_energy cpu_seconds; do
+    sqlite3 "$src" "SELECT 1 FROM pragma_table_info('timeseries') WHERE name = '$c'" | grep -q 1 && thin+="${thin:+, }$c = NULL"
+  done
+  [ -z "$thin" ] || sqlite3 "$src" "UPDATE timeseries SET $thin"
   sqlite3 "$src" "PRAGMA wal_checkpoint(TRUNCATE); VACUUM;" > /dev/null
   # Both written beside, then renamed: an abort leaves the committed pair as it was.
   xz -9 -kfc "$src" > "$db.xz.new"
