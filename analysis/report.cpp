@@ -170,6 +170,19 @@ std::vector<Section> reconstruction_sections(campaign::Store& store, const Analy
   }
   cmp.notes.push_back("z = (direct - reconstructed) / combined standard error; 'outside': the shear rate is beyond "
                       "the reconstructed curve at that phi; several branches: an S-shaped curve");
+  double z2_xy = 0, z2_yy = 0;
+  std::size_t n_xy = 0, n_yy = 0;
+  for (const auto& row : cmp.rows) {
+    if (row[6].kind == Cell::Kind::Number && std::isfinite(row[6].number)) z2_xy += row[6].number * row[6].number, ++n_xy;
+    if (row[9].kind == Cell::Kind::Number && std::isfinite(row[9].number)) z2_yy += row[9].number * row[9].number, ++n_yy;
+  }
+  if (n_xy > 0) {
+    std::ostringstream z;
+    z << "sum of z^2 over the rows (every branch counted): sigma_xy " << short_number(z2_xy) << " over " << n_xy
+      << ", sigma_yy " << short_number(z2_yy) << " over " << n_yy
+      << " (the rows share fixed-sigma_yy data, so their z are correlated: a guide, not a chi-square test)";
+    cmp.notes.push_back(z.str());
+  }
   if (cmp.rows.empty()) cmp.notes.push_back("no fixed_volume state points in the store");
   return {rec, cmp};
 }

@@ -6,11 +6,13 @@
 
 #include <cmath>
 #include <set>
+#include <sstream>
 
 #include "analysis/dataset.hpp"
 #include "campaign/campaign_spec.hpp"
 #include "campaign/job_outputs.hpp"
 #include "campaign/store.hpp"
+#include "campaign/text_table.hpp"
 #include "core/random.hpp"
 #include "tests/campaign/campaign_support.hpp"
 
@@ -314,8 +316,10 @@ TEST(AnalysisCli, ReconstructionMatchesTheDirectRunsAndSlopesHaveTheModelsSigns)
     ++on_curve;
   }
   EXPECT_GE(on_curve, 5);
-  int compared = 0;
+  int compared = 0, with_z = 0;
+  double z2 = 0;
   for (const auto& r : j["direct_comparison"]["rows"]) {
+    if (r["z_sigma_xy"].is_number()) z2 += std::pow(r["z_sigma_xy"].get<double>(), 2), ++with_z;
     if (r["phi"].get<double>() != 0.6) continue;
     ASSERT_TRUE(r["z_sigma_yy"].is_number()) << r.dump();
     EXPECT_LT(std::fabs(r["z_sigma_yy"].get<double>()), 3.0) << r.dump();
@@ -323,6 +327,13 @@ TEST(AnalysisCli, ReconstructionMatchesTheDirectRunsAndSlopesHaveTheModelsSigns)
     ++compared;
   }
   EXPECT_EQ(compared, 2);
+  // The sum of z^2 the notes give is that of the rows.
+  ASSERT_GE(with_z, 2);
+  const std::string notes = j["direct_comparison"]["notes"].dump();
+  std::ostringstream sum;
+  sum << "sum of z^2 over the rows (every branch counted): sigma_xy " << grains::campaign::short_number(z2) << " over "
+      << with_z << ",";
+  EXPECT_NE(notes.find(sum.str()), std::string::npos) << sum.str() << " in " << notes;
   // Slopes: mu rises with I, phi falls with I at fixed Sigma_yy and at fixed rate: no pink, no green.
   ASSERT_EQ(cli(dir, {"analyse", db, "--what", "slopes", "--format", "csv", "--section", "windows"}, &out, &err), 0) << err;
   EXPECT_EQ(out.rfind("derivative,at_fixed,value,sign,I_lo,I_hi,intervals,significant_intervals,holm_p,tested\n", 0), 0u) << out;
