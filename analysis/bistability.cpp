@@ -21,8 +21,10 @@ bool has_two_states(const PeakAnalysis& fit) {
   return lo > 0 && hi >= 10 * lo && ashman_d(fit.two) >= 2;
 }
 
-BistabilityResult analyse_series(const StatePoint& point, const std::string& quantity, std::vector<double> series,
-                                 const BistabilityOptions& o, std::vector<RealisationSeries> realisations) {
+namespace {
+
+BistabilityResult fit_series(const StatePoint& point, const std::string& quantity, std::vector<double> series,
+                             const BistabilityOptions& o, std::vector<RealisationSeries> realisations) {
   BistabilityResult r;
   r.point = point;
   r.quantity = quantity;
@@ -50,6 +52,35 @@ BistabilityResult analyse_series(const StatePoint& point, const std::string& qua
     }
   }
   return r;
+}
+
+}  // namespace
+
+BistabilityResult analyse_series(const StatePoint& point, const std::string& quantity, std::vector<double> series,
+                                 const BistabilityOptions& o, std::vector<RealisationSeries> realisations) {
+  BistabilityResult r = fit_series(point, quantity, std::move(series), o, std::move(realisations));
+  if (!o.drop_start_up) return r;
+  // Each one_way_early realisation from its switch on; the others whole.
+  std::vector<double> kept;
+  std::vector<RealisationSeries> parts;
+  std::size_t dropped = 0;
+  for (RealisationSeries part : r.realisations) {
+    std::size_t skip = 0;
+    for (const RealisationVisits& v : r.visits)
+      if (v.realisation.begin == part.begin && v.visits.one_way_early)
+        skip = static_cast<std::size_t>(std::llround(v.visits.first_switch / part.sample_strain));
+    skip = std::min(skip, part.count);
+    dropped += skip;
+    const auto from = r.series.begin() + static_cast<std::ptrdiff_t>(part.begin + skip);
+    part.count -= skip;
+    part.begin = kept.size();
+    kept.insert(kept.end(), from, from + static_cast<std::ptrdiff_t>(part.count));
+    if (part.count > 0) parts.push_back(part);
+  }
+  if (dropped == 0) return r;
+  BistabilityResult refit = fit_series(point, quantity, std::move(kept), o, std::move(parts));
+  refit.dropped_start_up = dropped;
+  return refit;
 }
 
 std::vector<BistabilityResult> analyse_bistability(campaign::Store& store, const Selection& sel,

@@ -24,6 +24,10 @@ struct BistabilityOptions {
   int histogram_bins = 0;                            // 0: chosen from the data (make_histogram)
   // Only the state points this accepts (empty: all), chosen before any series is read.
   std::function<bool(const StatePoint&)> include;
+  // A sensitivity check on the start-up transient: a realisation flagged one_way_early
+  // (state_visits.hpp) loses its samples before its switch, and the state point is fitted again
+  // from what is left (BistabilityResult::dropped_start_up says how many went).
+  bool drop_start_up = false;
 };
 
 // One realisation's part of a state point's pooled series.
@@ -50,6 +54,9 @@ struct BistabilityResult {
   // them, split by thresholds between the two components (state_visits.hpp); else empty.
   std::optional<VisitThresholds> thresholds;
   std::vector<RealisationVisits> visits;
+  // BistabilityOptions::drop_start_up: samples dropped (0: none), from realisations that were
+  // one_way_early in the first fit; fit, histogram, series and visits are those of the refit.
+  std::size_t dropped_start_up = 0;
 };
 
 // Ashman's d = |m2 - m1| / sqrt((s1^2 + s2^2) / 2) of a two-component fit (NaN otherwise):

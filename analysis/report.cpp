@@ -82,6 +82,18 @@ std::vector<Section> bistability_sections(campaign::Store& store, const Analysis
     w << (without_series.size() > 6 ? "; ..." : "") << ")";
     s.notes.push_back(w.str());
   }
+  if (o.bistability.drop_start_up) {
+    std::ostringstream d;
+    std::size_t n = 0;
+    for (const BistabilityResult& r : results)
+      if (r.dropped_start_up > 0)
+        d << (n++ ? "; " : "") << "phi " << r.point.set_phi << " at " << r.point.set_shear_rate << ": "
+          << r.dropped_start_up << " samples";
+    s.notes.push_back("--drop-start-up: " +
+                      (n == 0 ? std::string("no realisation was one_way_early, nothing dropped")
+                              : "refitted without the samples before the switch of each one_way_early realisation (" +
+                                    d.str() + ")"));
+  }
   s.notes.push_back("delta_criterion = criterion(1 Gaussian) - criterion(2 Gaussians): > 0 chooses two. A chosen "
                     "two-component fit with a single maximum is one stationary value (peak_high empty).");
   s.notes.push_back("bimodal_fraction: block-bootstrap refits that keep two maxima; ashman_d = |m2 - m1| / "

@@ -20,6 +20,7 @@ struct AnalyseArgs {
   std::vector<std::string> protocols = {"fixed_volume"};
   int bootstrap = 200;
   bool keep_unheld = false;
+  bool drop_start_up = false;
   std::string error_rule = "larger";
 };
 
@@ -59,6 +60,7 @@ int analyse(const AnalyseArgs& a) {
   o.selection.error_rule = campaign::parse_ensemble_error(a.error_rule);
   o.phi_targets = a.phi;
   o.bistability = bistability_options(a.criterion, a.protocols, a.quantity, a.bootstrap);
+  o.bistability.drop_start_up = a.drop_start_up;
   o.job = a.job;
   o.fit_max_rate = a.fit_max_rate;
   std::vector<Section> sections = run_analyses(store, o);
@@ -145,6 +147,9 @@ void add_analysis_commands(CLI::App& app, Action& action) {
       ->delimiter(',');
   an->add_option("--bootstrap", a->bootstrap, "bistability: block-bootstrap resamples for two-peak errors (default 200)")
       ->check(CLI::Range(0, 100000));
+  an->add_flag("--drop-start-up", a->drop_start_up,
+               "bistability: refit each state point without the samples before the switch of a realisation that "
+               "switched once, early, and never returned (one_way_early in state_visits: the start-up transient)");
   an->add_option("--job", a->job, "banding: only this job (id prefix)");
   an->callback([&action, a] { action = [a] { return analyse(*a); }; });
 

@@ -191,3 +191,35 @@ TEST(StateVisits, ARareExcursionDecadesAwayIsTwoStatesAndASplitSinglePeakIsNot) 
   // Two maxima chosen: two states at any separation.
   EXPECT_TRUE(has_two_states(fit(1.30e-3, 1e-4, 1.55e-3, 1e-4, 2)));
 }
+
+TEST(StateVisits, DropStartUpRefitsWithoutTheSamplesBeforeAOneWaySwitch) {
+  // Seed 1 switches; seed 2 opens unjammed for 60 samples, then stays jammed.
+  std::vector<double> a = stretches({300, 150, 100, 150, 100, 100, 100}, true, 21);
+  const std::vector<double> b = stretches({60, 940}, false, 22);
+  StatePoint p;
+  p.state_point_id = "sp";
+  p.protocol = "fixed_volume";
+  std::vector<RealisationSeries> parts = {{"job-one", 1, 0, a.size(), 0.01}, {"job-two", 2, a.size(), b.size(), 0.01}};
+  a.insert(a.end(), b.begin(), b.end());
+  BistabilityOptions o;
+  o.peaks.bootstrap = 20;
+  const BistabilityResult kept = analyse_series(p, "sigma_xy", a, o, parts);
+  EXPECT_EQ(kept.dropped_start_up, 0u);
+  EXPECT_EQ(kept.series.size(), 2000u);
+  o.drop_start_up = true;
+  const BistabilityResult r = analyse_series(p, "sigma_xy", a, o, parts);
+  EXPECT_EQ(r.dropped_start_up, 60u);
+  ASSERT_EQ(r.series.size(), 1940u);
+  // Seed 2 now opens jammed: its first sample is the first after the switch.
+  EXPECT_DOUBLE_EQ(r.series[1000], b[60]);
+  ASSERT_EQ(r.realisations.size(), 2u);
+  EXPECT_EQ(r.realisations[1].begin, 1000u);
+  EXPECT_EQ(r.realisations[1].count, 940u);
+  ASSERT_EQ(r.visits.size(), 2u);
+  EXPECT_EQ(r.visits[0].visits.switches, 6);  // seed 1 untouched
+  EXPECT_EQ(r.visits[1].visits.switches, 0);
+  EXPECT_TRUE(r.visits[1].visits.starts_high);
+  // The weight of the high component grows by what was dropped from the low state.
+  ASSERT_TRUE(kept.fit.bistable() && r.fit.bistable());
+  EXPECT_GT(r.fit.two.components[1].weight, kept.fit.two.components[1].weight);
+}
