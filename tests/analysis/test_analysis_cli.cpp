@@ -190,6 +190,11 @@ TEST(AnalysisCli, BistabilityFindsTheBistablePointAndOnlyIt) {
   EXPECT_GT(visits[0]["low_fraction"].get<double>(), 0.2);
   EXPECT_LT(visits[0]["low_fraction"].get<double>(), 0.8);
   EXPECT_EQ(visits[0]["one_way_early"].get<double>(), 0);
+  // Nothing opens in the start-up transient here, so --drop-start-up drops nothing and says so.
+  ASSERT_EQ(cli(dir, {"analyse", db, "--what", "bistability", "--drop-start-up", "--format", "json"}, &out, &err), 0) << err;
+  const nlohmann::json dropped = nlohmann::json::parse(out);
+  EXPECT_NE(dropped["bistability"]["notes"].dump().find("no realisation was one_way_early"), std::string::npos);
+  EXPECT_EQ(dropped["bistability"]["rows"], rows);
   // The table form names the criterion and prints errors.
   ASSERT_EQ(cli(dir, {"analyse", db, "--what", "bistability"}, &out), 0);
   EXPECT_NE(out.find("bic"), std::string::npos);
