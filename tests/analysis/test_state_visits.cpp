@@ -32,6 +32,26 @@ std::vector<double> stretches(const std::vector<int>& lengths, bool high_first, 
   return x;
 }
 
+// A fixed-volume state point of two realisations pooled in seed order (1000 samples each, 0.01
+// strain apart): seed 1 switches 6 times; seed 2 opens unjammed for `early` samples, then stays
+// jammed.
+struct Pooled {
+  StatePoint point;
+  std::vector<double> series, seed_two;
+  std::vector<RealisationSeries> parts;
+};
+Pooled switching_and_one_way(int early, std::uint64_t rng_seed) {
+  Pooled p;
+  p.point.state_point_id = "sp";
+  p.point.protocol = "fixed_volume";
+  p.point.job_ids = {"job-one", "job-two"};
+  p.series = stretches({300, 150, 100, 150, 100, 100, 100}, true, rng_seed);
+  p.seed_two = stretches({early, 1000 - early}, false, rng_seed + 1);
+  p.parts = {{"job-one", 1, 0, p.series.size(), 0.01}, {"job-two", 2, p.series.size(), p.seed_two.size(), 0.01}};
+  p.series.insert(p.series.end(), p.seed_two.begin(), p.seed_two.end());
+  return p;
+}
+
 }  // namespace
 
 TEST(StateVisits, ThresholdsSitAtThirdsOnALogAxisForStatesDecadesApart) {
@@ -131,20 +151,12 @@ TEST(StateVisits, RefusesAnEmptySeriesOrANonPositiveSampleStrain) {
 }
 
 TEST(StateVisits, EachRealisationOfAPooledBistablePointIsSegmentedAndAUnimodalOneIsNot) {
-  // Two realisations pooled in seed order: seed 1 switches 6 times, seed 2 jams early for good.
-  std::vector<double> a = stretches({300, 150, 100, 150, 100, 100, 100}, true, 11);
-  const std::vector<double> b = stretches({40, 960}, false, 12);
-  StatePoint p;
-  p.state_point_id = "sp";
-  p.protocol = "fixed_volume";
-  p.job_ids = {"job-one", "job-two"};
-  std::vector<RealisationSeries> parts(2);
-  parts[0] = {"job-one", 1, 0, a.size(), 0.01};
-  parts[1] = {"job-two", 2, a.size(), b.size(), 0.01};
-  a.insert(a.end(), b.begin(), b.end());
+  // Seed 2 jams 40 samples in, for good.
+  const Pooled pooled = switching_and_one_way(40, 11);
+  const StatePoint& p = pooled.point;
   BistabilityOptions o;
   o.peaks.bootstrap = 20;
-  const BistabilityResult r = analyse_series(p, "sigma_xy", a, o, parts);
+  const BistabilityResult r = analyse_series(p, "sigma_xy", pooled.series, o, pooled.parts);
   ASSERT_TRUE(has_two_states(r.fit));
   ASSERT_TRUE(r.thresholds.has_value());
   ASSERT_EQ(r.visits.size(), 2u);
@@ -193,21 +205,17 @@ TEST(StateVisits, ARareExcursionDecadesAwayIsTwoStatesAndASplitSinglePeakIsNot) 
 }
 
 TEST(StateVisits, DropStartUpRefitsWithoutTheSamplesBeforeAOneWaySwitch) {
-  // Seed 1 switches; seed 2 opens unjammed for 60 samples, then stays jammed.
-  std::vector<double> a = stretches({300, 150, 100, 150, 100, 100, 100}, true, 21);
-  const std::vector<double> b = stretches({60, 940}, false, 22);
-  StatePoint p;
-  p.state_point_id = "sp";
-  p.protocol = "fixed_volume";
-  std::vector<RealisationSeries> parts = {{"job-one", 1, 0, a.size(), 0.01}, {"job-two", 2, a.size(), b.size(), 0.01}};
-  a.insert(a.end(), b.begin(), b.end());
+  // Seed 2 opens unjammed for 60 samples, then stays jammed.
+  const Pooled pooled = switching_and_one_way(60, 21);
+  const std::vector<double>& a = pooled.series;
+  const std::vector<double>& b = pooled.seed_two;
   BistabilityOptions o;
   o.peaks.bootstrap = 20;
-  const BistabilityResult kept = analyse_series(p, "sigma_xy", a, o, parts);
+  const BistabilityResult kept = analyse_series(pooled.point, "sigma_xy", a, o, pooled.parts);
   EXPECT_EQ(kept.dropped_start_up, 0u);
   EXPECT_EQ(kept.series.size(), 2000u);
   o.drop_start_up = true;
-  const BistabilityResult r = analyse_series(p, "sigma_xy", a, o, parts);
+  const BistabilityResult r = analyse_series(pooled.point, "sigma_xy", a, o, pooled.parts);
   EXPECT_EQ(r.dropped_start_up, 60u);
   ASSERT_EQ(r.series.size(), 1940u);
   // Seed 2 now opens jammed: its first sample is the first after the switch.
