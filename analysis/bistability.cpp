@@ -18,7 +18,7 @@ bool has_two_states(const PeakAnalysis& fit) {
   if (fit.bistable()) return true;
   const double lo = std::min(fit.two.components[0].mean, fit.two.components[1].mean),
                hi = std::max(fit.two.components[0].mean, fit.two.components[1].mean);
-  return lo > 0 && hi >= 10 * lo && ashman_d(fit.two) >= 2;
+  return decades_apart(lo, hi) && ashman_d(fit.two) >= 2;
 }
 
 namespace {

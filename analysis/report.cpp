@@ -163,6 +163,11 @@ std::vector<Section> reconstruction_sections(campaign::Store& store, const Analy
   cmp.title = "direct fixed-volume runs against the reconstruction at their phi and shear rate";
   cmp.columns = {"state_point", "phi", "shear_rate", "n", "sigma_xy", "reconstructed_sigma_xy", "z_sigma_xy",
                  "sigma_yy", "reconstructed_sigma_yy", "z_sigma_yy", "branch"};
+  double z2_xy = 0, z2_yy = 0;  // sums of z^2 over the rows with a z
+  std::size_t n_xy = 0, n_yy = 0;
+  auto add_z = [](double z, double& sum, std::size_t& n) {
+    if (std::isfinite(z)) sum += z * z, ++n;
+  };
   for (const DirectComparison& c : compare_with_direct(curves, points)) {
     const StatePoint& d = c.direct;
     std::vector<Cell> base = {Cell::str(d.state_point_id.substr(0, 12)), Cell::num(d.set_phi), Cell::num(d.set_shear_rate),
@@ -173,6 +178,8 @@ std::vector<Section> reconstruction_sections(campaign::Store& store, const Analy
       cmp.rows.push_back(row);
     }
     for (std::size_t k = 0; k < c.reconstructed.size(); ++k) {
+      add_z(c.z_sigma_xy[k], z2_xy, n_xy);
+      add_z(c.z_sigma_yy[k], z2_yy, n_yy);
       std::vector<Cell> row = base;
       row.insert(row.end(), {Cell::val(c.reconstructed[k].sigma_xy), Cell::num(c.z_sigma_xy[k]), Cell::val(d.sigma_yy),
                              Cell::val(c.reconstructed[k].sigma_yy), Cell::num(c.z_sigma_yy[k]),
@@ -182,12 +189,6 @@ std::vector<Section> reconstruction_sections(campaign::Store& store, const Analy
   }
   cmp.notes.push_back("z = (direct - reconstructed) / combined standard error; 'outside': the shear rate is beyond "
                       "the reconstructed curve at that phi; several branches: an S-shaped curve");
-  double z2_xy = 0, z2_yy = 0;
-  std::size_t n_xy = 0, n_yy = 0;
-  for (const auto& row : cmp.rows) {
-    if (row[6].kind == Cell::Kind::Number && std::isfinite(row[6].number)) z2_xy += row[6].number * row[6].number, ++n_xy;
-    if (row[9].kind == Cell::Kind::Number && std::isfinite(row[9].number)) z2_yy += row[9].number * row[9].number, ++n_yy;
-  }
   if (n_xy > 0) {
     std::ostringstream z;
     z << "sum of z^2 over the rows (every branch counted): sigma_xy " << short_number(z2_xy) << " over " << n_xy

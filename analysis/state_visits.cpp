@@ -11,7 +11,7 @@ VisitThresholds visit_thresholds(double a, double b) {
     throw std::invalid_argument("the two states' components must be finite and distinct");
   const double lo = std::min(a, b), hi = std::max(a, b);
   VisitThresholds t;
-  t.log_axis = lo > 0 && hi >= 10 * lo;
+  t.log_axis = decades_apart(lo, hi);
   if (t.log_axis) {
     const double l = std::log(lo), h = std::log(hi);
     t.lower = std::exp(l + (h - l) / 3);

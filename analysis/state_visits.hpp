@@ -14,6 +14,9 @@
 
 namespace grains::analysis {
 
+// Both positive and the larger at least ten times the smaller: states that a log axis separates.
+inline bool decades_apart(double lo, double hi) { return lo > 0 && hi >= 10 * lo; }
+
 struct VisitThresholds {
   double lower = 0, upper = 0;  // the high state ends below `lower`, the low state above `upper`
   bool log_axis = false;
