@@ -36,16 +36,16 @@ SLURM_LOCAL_ACCOUNTING=1 slurm_local_start "$W/slurm" || fail "the local SLURM d
 cat > "$W/campaign.json" <<'EOF'
 {
   "name": "slurm_check",
-  "description": "SLURM end-to-end check: fixed volume, N = 500, two rates x 3 seeds, checkpoints every 3 s",
+  "description": "SLURM end-to-end check: fixed volume, N = 500, two rates x 3 seeds, checkpoints every 0.6 s",
   "base_scene": {
     "particles": {"count": 500, "radii": [1.0, 1.4], "number_fractions": [0.5, 0.5], "seed": 1},
     "contact": {"stiffness": 1.0, "friction": 0.5, "restitution": 0.5},
     "protocol": {"type": "fixed_volume", "phi": 0.6, "shear_rate": 0.0001},
-    "run": {"transient_strain": 0.2, "measure_strain": 0.5, "sample_every_strain": 0.01}
+    "run": {"transient_strain": 0.2, "measure_strain": 2.0, "sample_every_strain": 0.01}
   },
   "axes": [{"path": "protocol.shear_rate", "values": [0.0001, 0.0002]}],
   "seeds": 3,
-  "resources": {"threads_per_job": 1, "checkpoint_minutes": 0.05},
+  "resources": {"threads_per_job": 1, "checkpoint_minutes": 0.01},
   "store": {"timeseries": "measured"}
 }
 EOF
@@ -88,7 +88,11 @@ for _ in $(seq 1 300); do
   [ -n "$victim" ] && break
   sleep 0.2
 done
-[ -n "$victim" ] || fail "no running task wrote a checkpoint within 60 s"
+if [ -z "$victim" ]; then
+  squeue --me --array || true
+  for d in "$W"/cluster/store.jobs/*/; do echo "  $(basename "$d"): $(ls "$d" | tr '\n' ' ')"; done
+  fail "no running task wrote a checkpoint within 60 s (queue and job directories above)"
+fi
 status_out=$("$GRAINS" campaign status "$C" --db "$CLUSTER")
 echo "$status_out" | grep -q "on SLURM:.*RUNNING" || { echo "$status_out"; fail "campaign status does not show the RUNNING tasks"; }
 scancel "${array}_${victim}"
@@ -151,7 +155,7 @@ step "a real time limit: --time 1 --signal-seconds 40 on a task of two runs of m
 # its periodic checks after the limit less 40 s; the first run checkpoints, the task ends by
 # itself before the limit (sacct: COMPLETED) and leaves its stop record. Collect's notes must
 # name the time limit for both jobs: the one it stopped and the one it did not reach.
-sed -e 's/"name": "slurm_check"/"name": "slurm_time_limit"/' -e 's/"measure_strain": 0.5/"measure_strain": 20/' \
+sed -e 's/"name": "slurm_check"/"name": "slurm_time_limit"/' -e 's/"measure_strain": 2.0/"measure_strain": 50/' \
     -e 's/"values": \[0.0001, 0.0002\]/"values": [0.0001]/' -e 's/"seeds": 3/"seeds": 2/' "$C" > "$W/time_limit.json"
 "$GRAINS" campaign submit "$W/time_limit.json" --slurm --db "$CLUSTER" --jobs-per-task 2 --time 1 --signal-seconds 40 > /dev/null
 wait_queue_empty
