@@ -207,6 +207,10 @@ $G analyse "$DB" --what protocol > "$OUT/protocol.txt" 2>&1 || true
 $G analyse "$DB" --what flow > "$OUT/flow_exponents.txt" 2>&1 || true
 $G analyse "$DB" > "$OUT/analysis.txt" 2>&1 || true
 $G analyse "$DB" --format json > "$OUT/analysis.json" 2>/dev/null || true
+# The paper's checkable statements (issue 15, item 5) as tables, from analysis.json and the stores.
+fr=(); [ -f results/fig1_frictionless.sqlite ] && fr=(--frictionless results/fig1_frictionless.sqlite)
+python3 scripts/fig1_summary.py --analysis "$OUT/analysis.json" --store "$DB" "${fr[@]}" --grains "$G" \
+  > "$OUT/summary.md" && echo "[fig1] $OUT/summary.md" || echo "[fig1] summary.md: not written (above)"
 plot() {  # FILE ARGS...: a figure, or a line saying why there is none yet
   local f=$1; shift
   $G plot "$DB" "$@" --out "$OUT/figs/$f" > /dev/null 2> "$OUT/figs/.err" && echo "  $OUT/figs/$f" ||
