@@ -27,6 +27,7 @@ PAPER_QUADRATIC = 0.593           # Sigma_xy ~ gdot^2 at fixed volume for phi <=
 PAPER_RATE_INDEPENDENT = 0.605    # rate independent for phi >= this
 SCAN_RATE = 1e-5                  # the fixed-volume scan (Fig. 1f)
 ASHMAN_RULE = 2.0                 # the project's rule: two maxima and Ashman d > 2
+DWELL = 0.5                       # the paper's shortest sustained visit to a state (strain)
 SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
 
 
@@ -187,6 +188,13 @@ def bistable_call(r):
     return "one state"
 
 
+def intermittent(v):
+    """The paper's description of phi = 0.596 (Fig. 1f): the stress "intermittently switches between two
+    apparently metastable values, each sustained for 0.5-2 strain units": a return (two switches or more)
+    and each state held for DWELL strain or more at least once."""
+    return v["switches"] >= 2 and min(v["longest_low"], v["longest_high"]) >= DWELL - 1e-9
+
+
 def section_bistability(a):
     rows = sorted((r for r in a["bistability"]["rows"] if r["shear_rate"] == SCAN_RATE), key=lambda r: r["phi"])
     visits = defaultdict(list)
@@ -196,23 +204,31 @@ def section_bistability(a):
            f"{PAPER_BISTABLE[0]} ≤ φ ≤ {PAPER_BISTABLE[1]})", "",
            "Rule: BIC (for correlated samples) chooses two Gaussians, the fit has two maxima, and Ashman d > 2. "
            "Δ > 0 chooses two. Per realisation: the fraction of its window in the high (jammed) state and its "
-           "switches (`state_visits`).", ""]
-    body = []
+           "switches (`state_visits`). Ashman d in brackets: of the two-Gaussian fit where one Gaussian was chosen.", ""]
+    body, switching = [], []
     for r in rows:
-        per = "; ".join(f"seed {int(v['seed'])}: {100 * (1 - v['low_fraction']):.1f} % high, {int(v['switches'])} sw"
-                        + (" (one-way early)" if v["one_way_early"] else "")
-                        for v in sorted(visits.get(r["state_point"], []), key=lambda v: v["seed"])) or "—"
+        vs = sorted(visits.get(r["state_point"], []), key=lambda v: v["seed"])
+        per = "; ".join(f"seed {int(v['seed'])}: {100 * (1 - v['low_fraction']):.1f} % high, {int(v['switches'])} sw, "
+                        f"longest {v['longest_low']:.2f} low / {v['longest_high']:.2f} high"
+                        + (" (one-way early)" if v["one_way_early"] else "") for v in vs) or "—"
+        inter = [int(v["seed"]) for v in vs if intermittent(v)]
+        if inter:
+            switching.append(f"{r['phi']:.3f} (seed{'s' if len(inter) > 1 else ''} {', '.join(map(str, inter))})")
         peaks = pm(r["peak_low"], r.get("peak_low_stderr"))
         if r.get("peak_high") is not None:
             peaks += ", " + pm(r["peak_high"], r.get("peak_high_stderr"))
         inside = "yes" if PAPER_BISTABLE[0] - 1e-9 <= r["phi"] <= PAPER_BISTABLE[1] + 1e-9 else ""
         body.append([f"{r['phi']:.3f}", inside, int(r["n"]), int(r["components"]), f"{r['delta_criterion']:+.1f}",
-                     num(r.get("ashman_d")), num(r.get("bimodal_fraction")), pm(r["mean"], r["mean_stderr"]), peaks,
-                     per, bistable_call(r)])
+                     num(r.get("ashman_d")) if r["components"] == 2 else f"({num(r.get('ashman_d'))})",
+                     num(r.get("bimodal_fraction")), pm(r["mean"], r["mean_stderr"]), peaks,
+                     per, f"{len(inter)} of {len(vs)}" if vs else "—", bistable_call(r)])
     out.append(table(["φ", "paper's range", "n", "components", "Δ", "Ashman d", "bimodal refits", "mean Σxy",
-                      "peaks", "realisations", "call"], body))
+                      "peaks", "realisations", "intermittent", "call"], body))
     called = [f"{r['phi']:.3f}" for r in rows if bistable_call(r) == "**bistable**"]
-    out += ["", f"**Bistable by the rule: {', '.join(called) if called else 'none'}** of {len(rows)} scan points.", ""]
+    out += ["", f"**Bistable by the rule: {', '.join(called) if called else 'none'}** of {len(rows)} scan points. "
+            f"**Intermittent switching as the paper describes it** (a realisation that leaves a state and returns, "
+            f"and holds each state for {DWELL:g} strain or more at least once; longest visits in strain within the "
+            f"measured window): {', '.join(switching) if switching else 'none'}.", ""]
     return out
 
 
