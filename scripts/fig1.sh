@@ -5,9 +5,11 @@
 # analysis tables and figures under results/fig1/.
 #
 # Usage: scripts/fig1.sh [--hours H] [-j N] [--with-frictionless]
-#            run for at most H hours (default: until done), then pack and draw; each campaign is
-#            one process with N jobs at a time (default 1); --with-frictionless also runs the
-#            mu_p = 0 control (campaigns/fig1_frictionless.json) as a third process
+#            run for at most H hours (default: until done), then pack and draw; two processes side
+#            by side, each with N jobs at a time (default 1): campaigns/fig1_decisive.json (the
+#            points that decide the pink window, 5 seeds) and then fig1.json; and
+#            fig1_fixed_volume.json; --with-frictionless also runs the mu_p = 0 control
+#            (campaigns/fig1_frictionless.json) as a third process
 #        scripts/fig1.sh --no-run              only analyse and draw from the committed store
 #        scripts/fig1.sh --snapshot            while a run goes on (another fig1.sh): pack a copy of
 #            each store as it is now, its running jobs released to pending in the copy, with their
@@ -33,14 +35,17 @@ run=1
 snapshot=0
 hours=""
 jobs=1   # concurrent jobs per campaign: the campaigns run side by side
-campaigns="fig1 fig1_fixed_volume"
+# Lanes run side by side, one process each; a lane's campaigns run one after another, each to the
+# end of its jobs: fig1_decisive (the points that decide the pink window, 5 seeds) before the rest
+# of fig1 (results/README.md, "How it runs").
+lanes=("fig1_decisive fig1" "fig1_fixed_volume")
 while [ $# -gt 0 ]; do
   case "$1" in
     --no-run) run=0 ;;
     --snapshot) run=0; snapshot=1 ;;
     --hours) hours=$2; shift ;;
     -j) jobs=$2; shift ;;
-    --with-frictionless) campaigns="$campaigns fig1_frictionless" ;;
+    --with-frictionless) lanes+=("fig1_frictionless") ;;
     *) echo "usage: scripts/fig1.sh [--hours H] [-j N] [--with-frictionless] | --no-run | --snapshot" >&2; exit 2 ;;
   esac
   shift
@@ -163,17 +168,35 @@ if [ "$run" = 1 ]; then
     cmake --build build-fig1/build -j "$(nproc)" --target grains > build-fig1/build.log 2>&1 || { tail -30 build-fig1/build.log; exit 1; }
   fi
   echo "[fig1] engine $("$E" --version)"
-  limit=()
-  [ -n "$hours" ] && limit=(timeout --foreground --signal=INT --kill-after=10m "${hours}h")  # --foreground: the signal once, to the campaign only
+  deadline=""
+  [ -n "$hours" ] && deadline=$(( $(date +%s) + $(awk -v h="$hours" 'BEGIN { printf "%d", h * 3600 }') ))
+  run_lane() {  # CAMPAIGN...: one after another, each until its jobs are done, all within the deadline
+    local c cpid="" stop=0 left limit
+    # TERM, not INT: an asynchronous subshell of a script starts with SIGINT ignored, which it may not trap
+    trap 'stop=1; [ -z "$cpid" ] || kill -INT "$cpid" 2> /dev/null' TERM
+    for c in "$@"; do
+      [ "$stop" = 0 ] || break
+      limit=()
+      if [ -n "$deadline" ]; then
+        left=$(( deadline - $(date +%s) ))
+        [ "$left" -gt 60 ] || break
+        limit=(timeout --foreground --signal=INT --kill-after=10m "$left")  # --foreground: the signal once, to the campaign only
+      fi
+      "${limit[@]}" nice -n 10 "$E" campaign run "campaigns/$c.json" -j "$jobs" > "$OUT/run_$c.log" 2>&1 &
+      cpid=$!
+      while kill -0 "$cpid" 2> /dev/null; do wait "$cpid" || true; done  # a trapped signal ends a wait early
+      cpid=""
+      tail -n 3 "$OUT/run_$c.log"
+    done
+  }
   pids=()
-  for c in $campaigns; do
-    "${limit[@]}" nice -n 10 "$E" campaign run "campaigns/$c.json" -j "$jobs" > "$OUT/run_$c.log" 2>&1 &
+  for lane in "${lanes[@]}"; do
+    run_lane $lane &
     pids+=($!)
   done
-  trap 'kill -INT "${pids[@]}" 2>/dev/null' INT TERM
-  for p in "${pids[@]}"; do wait "$p" || true; done
+  trap 'kill -TERM "${pids[@]}" 2>/dev/null' INT TERM
+  for p in "${pids[@]}"; do while kill -0 "$p" 2> /dev/null; do wait "$p" || true; done; done
   trap - INT TERM
-  for c in $campaigns; do tail -n 3 "$OUT/run_$c.log"; done
   lock_packs
   for st in $STORES; do pack_store "$st"; done
 fi
