@@ -1,5 +1,6 @@
 // Campaign files: expansion counts and order, job identity (1 vs 1.0, key order, explicit
 // defaults, resources), extension, ranges, and errors that name the field.
+#include <filesystem>
 #include <set>
 
 #include <gtest/gtest.h>
@@ -239,6 +240,32 @@ TEST(CampaignSpec, TheShippedCampaignAndTheGuidesExampleAreValid) {
   const std::size_t end = guide.find("```", start + 8);
   const CampaignSpec example = parse_campaign(nlohmann::json::parse(guide.substr(start + 8, end - start - 8)));
   EXPECT_EQ(expand(example).size(), 3u * 5u * 30u);
+}
+
+TEST(CampaignSpec, EveryShippedCampaignIsValid) {
+  std::size_t n = 0;
+  for (const auto& e : std::filesystem::directory_iterator(std::string(GRAINS_SOURCE_DIR) + "/campaigns")) {
+    if (e.path().extension() != ".json") continue;
+    SCOPED_TRACE(e.path().string());
+    const CampaignSpec spec = load_campaign_file(e.path().string());
+    EXPECT_EQ(spec.name + ".json", e.path().filename().string()) << "a campaign file is named after its campaign";
+    EXPECT_EQ(ids(expand(spec)).size(), spec.job_count()) << "every job distinct";
+    ++n;
+  }
+  EXPECT_GE(n, 5u);
+}
+
+TEST(CampaignSpec, TheDecisiveSubsetOfFig1RunsFig1Jobs) {
+  // campaigns/fig1_decisive.json gives the points that decide the pink window their realisations
+  // before the rest of fig1 (results/README.md): its jobs must be fig1's jobs, the same ids, or
+  // its results would not count for fig1.
+  const std::string dir = std::string(GRAINS_SOURCE_DIR) + "/campaigns/";
+  const CampaignSpec fig1 = load_campaign_file(dir + "fig1.json");
+  const CampaignSpec decisive = load_campaign_file(dir + "fig1_decisive.json");
+  const std::set<std::string> all = ids(expand(fig1)), subset = ids(expand(decisive));
+  EXPECT_EQ(subset.size(), 55u);
+  for (const std::string& id : subset) EXPECT_TRUE(all.count(id)) << "fig1_decisive job " << id << " is not a fig1 job";
+  EXPECT_EQ(decisive.database_path(), fig1.database_path()) << "the same store";
 }
 
 TEST(CampaignSpec, ConcurrentJobsTimesThreadsMustFitTheCores) {
