@@ -8,6 +8,7 @@
 #            run for at most H hours (default: until done), then pack and draw; two processes side
 #            by side, each with N jobs at a time (default 1): campaigns/fig1_decisive.json (the
 #            points that decide the pink window, 5 seeds) and then fig1.json; and
+#            fig1_fixed_volume_decisive.json (the bistable scan, 5 seeds) and then
 #            fig1_fixed_volume.json; --with-frictionless also runs the mu_p = 0 control
 #            (campaigns/fig1_frictionless.json) as a third process
 #        scripts/fig1.sh --no-run              only analyse and draw from the committed store
@@ -36,9 +37,10 @@ snapshot=0
 hours=""
 jobs=1   # concurrent jobs per campaign: the campaigns run side by side
 # Lanes run side by side, one process each; a lane's campaigns run one after another, each to the
-# end of its jobs: fig1_decisive (the points that decide the pink window, 5 seeds) before the rest
-# of fig1 (results/README.md, "How it runs").
-lanes=("fig1_decisive fig1" "fig1_fixed_volume")
+# end of its jobs: the points that decide a statement of the paper, 5 seeds (fig1_decisive: the
+# pink window; fig1_fixed_volume_decisive: the bistable scan), before the rest of their campaign
+# (results/README.md, "How it runs").
+lanes=("fig1_decisive fig1" "fig1_fixed_volume_decisive fig1_fixed_volume")
 while [ $# -gt 0 ]; do
   case "$1" in
     --no-run) run=0 ;;

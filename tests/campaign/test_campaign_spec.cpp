@@ -2,6 +2,7 @@
 // defaults, resources), extension, ranges, and errors that name the field.
 #include <filesystem>
 #include <set>
+#include <tuple>
 
 #include <gtest/gtest.h>
 
@@ -255,17 +256,21 @@ TEST(CampaignSpec, EveryShippedCampaignIsValid) {
   EXPECT_GE(n, 5u);
 }
 
-TEST(CampaignSpec, TheDecisiveSubsetOfFig1RunsFig1Jobs) {
-  // campaigns/fig1_decisive.json gives the points that decide the pink window their realisations
-  // before the rest of fig1 (results/README.md): its jobs must be fig1's jobs, the same ids, or
-  // its results would not count for fig1.
+TEST(CampaignSpec, TheDecisiveSubsetsOfFig1RunTheirCampaignsJobs) {
+  // campaigns/fig1_decisive.json and fig1_fixed_volume_decisive.json give the points that decide a
+  // statement of the paper their realisations before the rest of their campaign (results/README.md):
+  // their jobs must be that campaign's jobs, the same ids, or their results would not count for it.
   const std::string dir = std::string(GRAINS_SOURCE_DIR) + "/campaigns/";
-  const CampaignSpec fig1 = load_campaign_file(dir + "fig1.json");
-  const CampaignSpec decisive = load_campaign_file(dir + "fig1_decisive.json");
-  const std::set<std::string> all = ids(expand(fig1)), subset = ids(expand(decisive));
-  EXPECT_EQ(subset.size(), 55u);
-  for (const std::string& id : subset) EXPECT_TRUE(all.count(id)) << "fig1_decisive job " << id << " is not a fig1 job";
-  EXPECT_EQ(decisive.database_path(), fig1.database_path()) << "the same store";
+  for (const auto& [whole, part, jobs] : {std::tuple<std::string, std::string, std::size_t>{"fig1", "fig1_decisive", 55},
+                                          {"fig1_fixed_volume", "fig1_fixed_volume_decisive", 35}}) {
+    SCOPED_TRACE(part);
+    const CampaignSpec all_spec = load_campaign_file(dir + whole + ".json");
+    const CampaignSpec part_spec = load_campaign_file(dir + part + ".json");
+    const std::set<std::string> all = ids(expand(all_spec)), subset = ids(expand(part_spec));
+    EXPECT_EQ(subset.size(), jobs);
+    for (const std::string& id : subset) EXPECT_TRUE(all.count(id)) << part << " job " << id << " is not a " << whole << " job";
+    EXPECT_EQ(part_spec.database_path(), all_spec.database_path()) << "the same store";
+  }
 }
 
 TEST(CampaignSpec, ConcurrentJobsTimesThreadsMustFitTheCores) {
